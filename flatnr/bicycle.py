@@ -2,8 +2,8 @@
 
 import sympy as sp
 
-from .flat import FlatModel, flat_output_derivatives, reference_ahead, rotation
-from .symbols import T, alpha
+from .model import FlatModel
+from .symbols import T, alpha, flat_output_derivatives, reference_ahead, rotation
 
 p_x, p_y, theta, delta, a = sp.symbols("p_x p_y theta delta a", real=True)
 v = sp.Symbol("v", positive=True)
@@ -78,8 +78,4 @@ model = FlatModel(
         / (_speed**6 + l**2 * _q**2),
     },
     parameters={l: (2.0, "m")},
-    initial={theta: sp.pi / 2, v: 1.0, delta: 0.0, a: 0.0},
-    paper_alpha=30.0,
-    paper_T=0.8,
-    paper_controls=paper_controls,
 )

@@ -20,9 +20,10 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 from . import plotting
-from .flat import ParameterError
+from .errors import ParameterError
+from .paper import get_model, setting
 from .references import get_reference
-from .simulate import get_model, simulate
+from .simulation import simulate
 
 OUR_CHOICES = {"v0": 1.0, "delta0": 0.0, "a0": 0.0}
 """Initial values the paper does not give (the models' defaults): v0 [m/s], δ0 [rad], a0 [m/s²]."""
@@ -40,7 +41,7 @@ TITLES = {"sine": "sine wave", "spiral": "spiral"}
 class Scenario:
     """One simulation of §V: ``model`` tracking ``reference`` with the paper's settings.
 
-    α and T are the model's paper values (``paper_alpha``, ``paper_T``); the start is
+    α and T are the model's paper values (:data:`flatnr.paper.SETTINGS`); the start is
     the reference's paper start and θ0 = π/2; dt = 1 ms forward Euler, 100 s.
     """
 
@@ -54,19 +55,19 @@ class Scenario:
     @property
     def alpha(self):
         """The paper's speedup for the model (§V)."""
-        return get_model(self.model).paper_alpha
+        return setting(self.model).alpha
 
     @property
     def T(self):  # noqa: N802 (the paper's symbol)
         """The paper's prediction horizon for the model (§V)."""
-        return get_model(self.model).paper_T
+        return setting(self.model).T
 
     def initial(self):
         """The initial state, by keyword of :func:`flatnr.simulate` (px0, py0, theta0, …)."""
         model = get_model(self.model)
         start = get_reference(self.reference).start
         values = {"px0": start[0], "py0": start[1]}
-        for symbol, value in model.initial.items():
+        for symbol, value in setting(model).initial.items():
             values[symbol.name.replace("_", "") + "0"] = float(value)
         return values
 

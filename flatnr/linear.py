@@ -14,6 +14,7 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from . import symbols
+from .errors import ParameterError, require_count, require_number
 from .routh import hurwitz_determinants, is_hurwitz
 from .symbols import s
 
@@ -26,14 +27,16 @@ def _require_positive(name, value, fix):
     if isinstance(value, sp.Basic) and value.free_symbols:
         if value.is_positive:
             return
-        raise ValueError(f"{name}: the symbol must be declared positive ({fix})")
-    if not (math.isfinite(float(value)) and float(value) > 0):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r} ({fix})")
+        raise ParameterError(name, f"the symbol must be declared positive ({fix})")
+    if isinstance(value, sp.Basic):
+        if not (value.is_positive and value.is_finite):
+            raise ParameterError(name, f"must be a finite number > 0, got {value!r} ({fix})")
+        return
+    require_number(name, value, fix)
 
 
 def _require_order(name, value, least):
-    if not (isinstance(value, int | np.integer) and value >= least):
-        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    require_count(name, value, "the chain's size", minimum=least)
 
 
 def _exact(value):
@@ -63,7 +66,7 @@ def stabilised_chain(m, gains):
     """
     _require_order("m", m, 1)
     if len(gains) < 1:
-        raise ValueError("gains: give k+1 >= 1 gains K_1 … K_{k+1}")
+        raise ParameterError("gains", "give k+1 >= 1 gains K_1 … K_{k+1}")
     order = len(gains)
     gains = np.asarray(gains)
     companion = np.diag(np.ones(order - 1, dtype=gains.dtype), 1)
@@ -79,16 +82,16 @@ def _check_shapes(A, B, C):
     A, B, C = (np.asarray(M) if not _is_symbolic(M) else M for M in (A, B, C))
     for name, M in (("A", A), ("B", B), ("C", C)):
         if len(M.shape) != 2:
-            raise ValueError(f"{name} must be a 2-D matrix, got shape {M.shape}")
+            raise ParameterError(name, f"must be a 2-D matrix, got shape {M.shape}")
     n = A.shape[0]
     if A.shape != (n, n):
-        raise ValueError(f"A must be square, got shape {A.shape}")
+        raise ParameterError("A", f"must be square, got shape {A.shape}")
     if B.shape[0] != n:
-        raise ValueError(f"B must have {n} rows like A, got shape {B.shape}")
+        raise ParameterError("B", f"must have {n} rows like A, got shape {B.shape}")
     m = B.shape[1]
     if C.shape != (m, n):
-        raise ValueError(
-            f"C must have shape ({m}, {n}): as many outputs as inputs (B has {m} columns) "
+        raise ParameterError(
+            "C", f"must have shape ({m}, {n}): as many outputs as inputs (B has {m} columns) "
             f"and as many columns as A, got shape {C.shape}"
         )
     return n, m
@@ -139,8 +142,8 @@ class LinearNR:
         singular = (self.input_gain.det() == 0 if self.symbolic
                     else np.linalg.cond(self.input_gain) > 1e12)
         if singular:
-            raise ValueError(
-                "C ∫_0^T e^{Aτ} dτ B is singular: the input does not reach the output "
+            raise ParameterError(
+                "C", "C ∫_0^T e^{Aτ} dτ B is singular: the input does not reach the output "
                 "within the horizon T; choose another output C or horizon T"
             )
 
@@ -208,7 +211,7 @@ class LinearNR:
         import control
 
         if self.symbolic:
-            raise ValueError("closed_loop needs numeric A, B, C, alpha and T")
+            raise ParameterError("alpha", "closed_loop needs numeric A, B, C, alpha and T")
         n, m = self.B.shape
         plant = control.ss(self.A, self.B, np.vstack([self.C, np.eye(n)]), 0,
                            inputs=[f"u[{i}]" for i in range(m)],
@@ -270,7 +273,8 @@ def p_terms(p_alpha_poly, m):
                            else p_alpha_poly)
     in_alpha = sp.Poly(expression, symbols.alpha)
     if in_alpha.degree() > m:
-        raise ValueError(f"m: P_alpha has degree {in_alpha.degree()} in alpha, more than m = {m}")
+        raise ParameterError("m", f"P_alpha has degree {in_alpha.degree()} in alpha, more "
+                                  f"than m = {m}")
     return [sp.Poly(in_alpha.coeff_monomial(symbols.alpha ** (m - i)), s) for i in range(m + 1)]
 
 

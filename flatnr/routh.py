@@ -4,6 +4,7 @@ import mpmath
 import numpy as np
 import sympy as sp
 
+from .errors import ParameterError
 from .symbols import s
 
 
@@ -23,7 +24,7 @@ def coefficients(poly):
     while coeffs and coeffs[0] == 0:
         coeffs = coeffs[1:]
     if len(coeffs) < 2:
-        raise ValueError("poly: needs degree >= 1 (a constant has no roots to place)")
+        raise ParameterError("poly", "needs degree >= 1 (a constant has no roots to place)")
     return coeffs
 
 
@@ -48,7 +49,7 @@ def routh_table(poly):
     """
     coeffs = _exact(coefficients(poly))
     if coeffs is None:
-        raise ValueError("poly: routh_table needs rational coefficients")
+        raise ParameterError("poly", "routh_table needs rational coefficients")
     n = len(coeffs) - 1
     width = n // 2 + 1
     rows = [coeffs[0::2] + [sp.Integer(0)] * (width - len(coeffs[0::2])),
@@ -117,7 +118,7 @@ def is_hurwitz(poly):
     """
     coeffs = coefficients(poly)
     if any(isinstance(c, sp.Basic) and c.free_symbols for c in coeffs):
-        raise ValueError("poly: coefficients contain symbols; substitute numbers first")
+        raise ParameterError("poly", "coefficients contain symbols; substitute numbers first")
     exact = _exact(coeffs)
     if exact is None:
         return _is_hurwitz_numeric(coeffs)

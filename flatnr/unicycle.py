@@ -2,8 +2,8 @@
 
 import sympy as sp
 
-from .flat import FlatModel, flat_output_derivatives, reference_ahead, rotation
-from .symbols import T, alpha
+from .model import FlatModel
+from .symbols import T, alpha, flat_output_derivatives, reference_ahead, rotation
 
 p_x, p_y, theta = sp.symbols("p_x p_y theta", real=True)
 v = sp.Symbol("v", positive=True)
@@ -48,9 +48,4 @@ model = FlatModel(
         v: sp.sqrt(dy_1**2 + dy_2**2),
         omega: (ddy_2 * dy_1 - dy_2 * ddy_1) / (dy_1**2 + dy_2**2),
     },
-    parameters={},
-    initial={theta: sp.pi / 2, v: 1.0},
-    paper_alpha=100.0,
-    paper_T=0.02,
-    paper_controls=paper_controls,
 )

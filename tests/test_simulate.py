@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 import flatnr
-from flatnr.flat import ParameterError
-from flatnr.simulate import TrajectoryError
+from flatnr.errors import ParameterError, TrajectoryError
 
 FAST_T_FINAL = 30.0
 
@@ -26,9 +25,8 @@ def test_paper_scenarios_track(model, reference, bound):
     Seen on [20, 100] s: unicycle sine 1.6e-6 m, spiral 1.7e-5 m; bicycle sine
     1.5e-3 m, spiral 3.2e-2 m (the bicycle's T = 0.8 s horizon lags more).
     """
-    chosen = flatnr.get_model(model)
-    result = flatnr.simulate(model, reference, chosen.paper_alpha, chosen.paper_T,
-                             t_final=FAST_T_FINAL)
+    setting = flatnr.paper.setting(model)
+    result = flatnr.simulate(model, reference, setting.alpha, setting.T, t_final=FAST_T_FINAL)
     late = result.t >= 20
     assert result.error[late].max() < bound
     assert result.error[0] > 5
@@ -63,7 +61,7 @@ def test_euler_is_the_plain_update():
     model, reference = flatnr.bicycle.model, flatnr.spiral()
     alpha, T, dt = 30.0, 0.8, 1e-3
     result = flatnr.simulate(model, reference, alpha, T, dt=dt, t_final=0.005)
-    field = model.closed_loop("flat")
+    field = model.numeric.closed_loop("flat")
     z = (-12.0, -13.0, math.pi / 2, 1.0, 0.0, 0.0)
     for n in range(6):
         assert tuple(result.z[n]) == z
@@ -111,9 +109,9 @@ def test_controllers_by_name():
 def test_direct_plus_extra_runs_like_flat(model, reference):
     """"direct+extra" through the compiled core reproduces "flat" to rounding (§III-C),
     while "direct" alone does not for the bicycle (its extra terms are not zero)."""
-    chosen = flatnr.get_model(model)
-    runs = {name: flatnr.simulate(model, reference, chosen.paper_alpha, chosen.paper_T,
-                                  t_final=3.0, controller=name)
+    setting = flatnr.paper.setting(model)
+    runs = {name: flatnr.simulate(model, reference, setting.alpha, setting.T, t_final=3.0,
+                                  controller=name)
             for name in ("flat", "direct+extra", "direct")}
     assert runs["direct+extra"].controller == "direct+extra"
     np.testing.assert_allclose(runs["direct+extra"].z, runs["flat"].z, rtol=1e-10, atol=1e-10)
@@ -124,28 +122,73 @@ def test_direct_plus_extra_runs_like_flat(model, reference):
 
 
 def test_divergence_raises_with_time_and_state():
-    """The literal printed bicycle formula diverges on the spiral: the error says when and where."""
-    with pytest.raises(TrajectoryError, match=r"at t = [\d.]+ s; last state: px = ") as caught:
+    """The literal printed bicycle formula diverges on the spiral: the error names the first
+    non-finite quantity, when, and the last finite state."""
+    with pytest.raises(TrajectoryError, match=r"diverged: \w+ became -?(inf|nan) at t = [\d.]+ s; "
+                                              r"the last finite state, at t = [\d.]+ s: px = "
+                                              ) as caught:
         flatnr.simulate("bicycle", "spiral", 30.0, 0.8, t_final=5.0, controller="paper")
     assert 0 < caught.value.time < 5 and caught.value.state.shape == (6,)
+    assert np.all(np.isfinite(caught.value.state))
+
+
+def _plain_function(t, order):
+    return [[t, t]]
 
 
 @pytest.mark.parametrize("arguments, parameter", [
     ({"alpha": 0.0}, "alpha"), ({"alpha": -1.0}, "alpha"), ({"alpha": math.nan}, "alpha"),
-    ({"alpha": "fast"}, "alpha"), ({"T": 0.0}, "T"), ({"T": math.inf}, "T"),
+    ({"alpha": "fast"}, "alpha"), ({"alpha": True}, "alpha"), ({"alpha": None}, "alpha"),
+    ({"T": 0.0}, "T"), ({"T": math.inf}, "T"), ({"T": np.bool_(True)}, "T"),
     ({"dt": 0.0}, "dt"), ({"dt": 0.05}, "dt"), ({"t_final": 0.0}, "t_final"),
     ({"t_final": math.nan}, "t_final"), ({"model": "tricycle"}, "model"),
+    ({"model": None}, "model"), ({"reference": None}, "reference"),
+    ({"reference": _plain_function}, "reference"),
     ({"reference": "circle"}, "reference"), ({"controller": "pid"}, "controller"),
     ({"method": "rk4"}, "method"), ({"a0": 1.0}, "a0"), ({"px0": math.nan}, "px0"),
-    ({"v0": 0.0}, "v0"), ({"model": "bicycle", "v0": 0.0}, "v0"),
+    ({"px0": "1"}, "px0"), ({"v0": 0.0}, "v0"), ({"model": "bicycle", "v0": 0.0}, "v0"),
     ({"model": "bicycle", "delta0": math.pi / 2}, "delta0"),
     ({"reference": flatnr.constant([1.0, 1.0])}, "px0"),
+    ({"dt": 0.01, "t_final": 0.005}, "t_final"),
+    ({"dt": 1e-12, "t_final": 1e9}, "t_final"),
+    ({"alpha": 1e9, "method": "accurate", "t_final": 1.0}, "alpha"),
+    ({"model": "bicycle", "reference": flatnr.Reference.from_expressions([flatnr.t])},
+     "reference"),
 ])
 def test_bad_arguments_name_the_parameter(arguments, parameter):
-    """Every bad argument raises a ValueError whose message starts with the parameter."""
+    """Every bad argument raises ParameterError naming the parameter, before any work."""
     call = {"model": "unicycle", "reference": "sine", "alpha": 100.0, "T": 0.02,
             "t_final": 0.01} | arguments
-    with pytest.raises(ValueError, match=f"^{parameter}: "):
+    with pytest.raises(ParameterError) as caught:
         flatnr.simulate(call.pop("model"), call.pop("reference"), call.pop("alpha"),
                         call.pop("T"), **call)
-    assert issubclass(ParameterError, ValueError)
+    assert caught.value.parameter == parameter
+    assert str(caught.value).startswith(f"{parameter}: ")
+
+
+def test_huge_runs_are_refused_with_the_memory_they_need():
+    with pytest.raises(ParameterError, match=r"t_final / dt = 1e\+21 steps would need [\d.e+]+ "
+                                             r"GiB .*increase dt or reduce t_final"):
+        flatnr.simulate("bicycle", "spiral", 30.0, 0.8, dt=1e-12, t_final=1e9)
+
+
+def test_a_stiff_accurate_run_is_refused_quickly():
+    """α = 1e9 would take DOP853 ~1e8 steps: refused with what to change, not run."""
+    with pytest.raises(ParameterError, match="reduce alpha or t_final, or use method='euler'"):
+        flatnr.simulate("bicycle", "spiral", 1e9, 0.8, t_final=1.0, method="accurate")
+
+
+def test_overflowing_start_is_an_error_not_a_result():
+    """px0 = 1e300: the first step overflows; the error names the component."""
+    with pytest.raises(TrajectoryError, match=r"diverged: \w+ became"):
+        flatnr.simulate("bicycle", "spiral", 30.0, 0.8, t_final=1.0, px0=1e300)
+
+
+def test_derived_arrays_are_lazy_and_checked():
+    """inputs, Ψ and the prediction are computed when read, once."""
+    run = flatnr.simulate("bicycle", "sine", 30.0, 0.8, t_final=1.0)
+    assert "inputs" not in vars(run)
+    first = run.inputs
+    assert run.inputs is first and "inputs" in vars(run)
+    with pytest.raises(ParameterError, match="not a state; use one of px, py, theta, v, delta, a"):
+        run.state("omega")
