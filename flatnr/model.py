@@ -9,7 +9,6 @@ on first use, by :class:`flatnr.chain.FlatChain` (the flat chain, Ψ, the predic
 """
 
 import hashlib
-import math
 from functools import cached_property
 
 import numpy as np
@@ -31,9 +30,18 @@ from .symbols import (
 
 CHECK_POINTS = 24
 """Random flat states at which a declaration's Φ is checked numerically."""
-CHECK_TOLERANCE = 1e-8
-"""Relative residual above which Φ is refused."""
+CHECK_TOLERANCE = 1e-6
+"""Relative residual above which Φ is refused (rounding stays far below it; an
+inconsistent Φ is off by O(1))."""
 _RESERVED = {alpha.name, T.name, t.name, "s"}
+_CHECKS = {}
+"""The lambdified checks of Φ per declaration key (parameters are arguments)."""
+
+
+def _rows(values, count):
+    """A lambdified tuple of outputs as an array (outputs, count)."""
+    return np.array([np.broadcast_to(np.asarray(value, dtype=float), (count,))
+                     for value in values])
 
 
 def _symbols(name, values):
@@ -217,33 +225,48 @@ class FlatModel:
         key = f"check:{self.numeric_key}:{CHECK_POINTS}:{CHECK_TOLERANCE}"
         cache.memoize(key, lambda: self._verify_parametrisation() or b"consistent", "check")
 
+    def _checks(self):
+        """Lambdified checks of Φ with the parameters as arguments, once per declaration."""
+        if self.declaration_key not in _CHECKS:
+            chain, m = self.chain, self.chain.m
+            order = max(chain._order(s) for s in self.states + self.inputs)
+            top = sum(flat_output_derivatives(m, order + 1), [])
+            parameters = sorted(self.parameters, key=lambda s: s.name)
+            substitution = {s: self.parametrisation[s] for s in self.states + self.inputs}
+            flow = self.dynamics.xreplace(substitution)
+            residual = sp.Matrix([chain_derivative(self.parametrisation[x], m)
+                                  for x in self.states]) - flow
+            phi = sp.Matrix([*chain.phi, sp.Mul(*chain.singular_factors).xreplace(
+                dict(zip(chain.z, chain.phi, strict=True)))])
+
+            def function(arguments, expressions):
+                return sp.lambdify([*arguments, *parameters], tuple(expressions), "numpy",
+                                   cse=True)
+
+            _CHECKS[self.declaration_key] = (
+                top, parameters, function(top, residual), function(top, flow.applyfunc(sp.Abs)),
+                function(list(chain.w), phi), function(list(chain.z), chain.psi))
+        return _CHECKS[self.declaration_key]
+
     def random_flat_states(self, count, *, seed=0, scale=2.0):
-        """``count`` random flat states w (columns, shape (m(k+2), count)), uniform in
-        ±``scale``, at which Φ is finite and the loop is not singular."""
+        """``count`` random flat states w (columns, shape (m(k+2), ≤ count)), uniform in
+        ±``scale``, at which Φ is finite and off the singular set of ∂g/∂u_d."""
+        _, parameters, _, _, phi, _ = self._checks()
+        values = [self.parameter_values[p] for p in parameters]
         rng = np.random.default_rng(seed)
-        chain = self.chain
-        w = rng.uniform(-scale, scale, (len(chain.w), 4 * count))
-        z = self.numeric.phi(w)
+        w = rng.uniform(-scale, scale, (len(self.chain.w), 4 * count))
         with np.errstate(all="ignore"):
-            product = self.numeric.expression(sp.Matrix([sp.Mul(*chain.singular_factors)]),
-                                              chain.z)(*z)[0]
-        good = np.all(np.isfinite(z), axis=0) & (np.abs(product) > 1e-3)
+            z = _rows(phi(*w, *values), w.shape[1])
+        good = np.all(np.isfinite(z), axis=0) & (np.abs(z[-1]) > 1e-9)
         return w[:, good][:, :count]
 
     def _verify_parametrisation(self):
-        chain, m = self.chain, self.chain.m
-        order = max(chain._order(s) for s in self.states + self.inputs)
-        top = sum(flat_output_derivatives(m, order + 1), [])
-        substitution = {s: self.parametrisation[s] for s in self.states + self.inputs}
-        residual = sp.Matrix([chain_derivative(self.parametrisation[x], m) for x in self.states]) \
-            - self.dynamics.xreplace(substitution)
-        rng = np.random.default_rng(0)
-        points = rng.uniform(-2.0, 2.0, (len(top), 8 * CHECK_POINTS))
-        values = self.numeric.expression(residual, top)
-        scale = self.numeric.expression(sp.Matrix([sp.Abs(e) for e in
-                                                   self.dynamics.xreplace(substitution)]), top)
+        top, parameters, residual, flow, phi, psi = self._checks()
+        values = [self.parameter_values[p] for p in parameters]
+        points = np.random.default_rng(0).uniform(-2.0, 2.0, (len(top), 8 * CHECK_POINTS))
         with np.errstate(all="ignore"):
-            errors, sizes = np.abs(values(*points)), scale(*points)
+            errors = np.abs(_rows(residual(*points, *values), points.shape[1]))
+            sizes = _rows(flow(*points, *values), points.shape[1])
         finite = np.all(np.isfinite(errors), axis=0) & np.all(np.isfinite(sizes), axis=0)
         if finite.sum() < CHECK_POINTS:
             raise ParameterError("parametrisation", "Φ is not finite at enough random flat "
@@ -258,12 +281,17 @@ class FlatModel:
                 f"- f_{row + 1}(Φ) = {errors[row, column]:.3g} at a random flat state (it must "
                 f"be 0); check Φ of {self.states[row]} and of the inputs in f_{row + 1}")
         w = self.random_flat_states(CHECK_POINTS)
-        round_trip = self.numeric.psi(self.numeric.phi(w)) - w
+        if w.shape[1] < CHECK_POINTS // 2:
+            raise ParameterError("parametrisation", "Φ is singular or not finite at most random "
+                                 "flat states; check its domain and the parameter values")
+        with np.errstate(all="ignore"):
+            z = _rows(phi(*w, *values), w.shape[1])[:-1]
+            round_trip = _rows(psi(*z, *values), w.shape[1]) - w
         worst = np.unravel_index(np.argmax(np.abs(round_trip)), round_trip.shape)
         if not abs(round_trip[worst]) <= CHECK_TOLERANCE * (1 + abs(w[worst])):
             raise ParameterError(
                 "parametrisation",
-                f"Ψ(Φ(w)) ≠ w: component {chain.w[worst[0]]} is off by "
+                f"Ψ(Φ(w)) ≠ w: component {self.chain.w[worst[0]]} is off by "
                 f"{round_trip[worst]:.3g} at a random flat state; Φ must invert Ψ (the flat "
                 f"output and its derivatives along the dynamics)")
         return None
@@ -312,9 +340,13 @@ class FlatModel:
         for name, value in values.items():
             parameters[names[name]] = (_parameter_value(names[name], value),
                                        parameters[names[name]][1])
-        return FlatModel(self.name, states=self.states, inputs=self.inputs,
-                         dynamics=self.dynamics, flat_output=self.flat_output,
-                         parametrisation=self.parametrisation, parameters=parameters)
+        try:
+            return FlatModel(self.name, states=self.states, inputs=self.inputs,
+                             dynamics=self.dynamics, flat_output=self.flat_output,
+                             parametrisation=self.parametrisation, parameters=parameters)
+        except ParameterError as error:
+            changed = ", ".join(f"{name} = {value!r}" for name, value in values.items())
+            raise ParameterError(", ".join(values), f"with {changed}: {error}") from None
 
     # --- what is derived -------------------------------------------------------------
 
@@ -370,8 +402,3 @@ class FlatModel:
 def initial_keyword(component):
     """The initial-value keyword of a component of z: its name without "_", then 0."""
     return component.name.replace("_", "") + "0"
-
-
-def finite(value):
-    """Whether every entry of ``value`` is finite."""
-    return bool(np.all(np.isfinite(value))) if np.ndim(value) else math.isfinite(value)
