@@ -1,22 +1,23 @@
-"""Benchmark of the compiled Euler core (issue 5): ``python -m flatnr bench``.
+"""The benchmark, ``python -m flatnr bench``: what users call, timed against references.
 
-One process, medians over a few repeats, on §V's scenarios (100 000 forward-Euler
-steps of dt = 1e-3 s, the "flat" controller, the paper's α and T):
+One process, medians over a few repeats, on §V's sine (100 000 forward-Euler steps
+of dt = 1e-3 s, the "flat" controller, the paper's α and T). Each row is a ratio of
+two implementations measured side by side in the same process:
 
+* the public call :func:`flatnr.simulate` with its default arguments, against a
+  hand-written numba loop of the same steps (the practical limit; at most 1.5×);
 * python-control: the same closed loop as a discrete-time ``control.nlsys`` whose
-  update is the Euler step z + dt F(z, u), with u = r(t_n + T) as the input
-  signal, run by ``input_output_response`` (the same scheme, step for step);
-* the plain-Python scalar loop (:func:`flatnr.simulate._euler`, the reference);
-* the compiled core (:func:`flatnr.simulate._compiled_run`: the sympy-derived r(t_n + T)
-  evaluated inside the generated loop, :func:`flatnr.fast.fused`), and its loop alone on
-  a tabulated r(t_n + T) (:func:`flatnr.simulate._compiled_euler`, the grid path of
-  callable references, of :func:`flatnr.simulate` and of the batch);
-* a hand-written numba loop of the same arithmetic (the practical limit).
+  update is the Euler step z + dt F(z, u), with u = r(t_n + T) as the input signal,
+  run by ``input_output_response`` (the same scheme, step for step);
+* the plain-Python loop (:func:`flatnr.kernels.python_euler`, the reference the
+  compiled core is pinned against).
 
-Also: code generation and numba compilation, cold (fresh cache directory) and
-warm (from the cache), each in a fresh process; a batch of 1000 runs; the
-interactive :func:`flatnr.simulate`; µs per compiled step for "flat" and
-"direct". Writes the table as JSON (default ``bench/results.json``).
+And, each in fresh processes: code generation and compilation with an empty cache
+(cold) and from the cache (warm), where a warm process's first
+:func:`flatnr.simulate` must finish within 0.5 s of ``import flatnr``; the command
+line end to end (``simulate bicycle sine --csv F --plot G``, at most 3 s); a batch of
+1000 runs; µs per compiled step. Writes the table as JSON under ``out/`` (the
+recorded table in ``bench/results.json`` changes only with ``--record``).
 """
 
 import argparse
@@ -37,25 +38,25 @@ import numba
 import numpy as np
 from numba import njit
 
-from . import fast
-from .simulate import (
-    SINGULAR_TOLERANCE,
-    _compiled_euler,
-    _compiled_run,
-    _euler,
-    _initial_state,
-    get_model,
-    simulate_batch,
-)
-from .simulate import simulate as simulate_one
+from . import kernels, paper
+from .batch import simulate_batch
+from .errors import ParameterError, require_count
+from .references import get_reference
+from .simulation import SINGULAR_TOLERANCE, _initial_state
+from .simulation import simulate as simulate_one
 
 TARGETS = {"python_control": 250.0, "python": 15.0, "handwritten": 1.5, "batch_seconds": 10.0,
-           "interactive_seconds": 0.1}
-"""Issue 5: speedups over python-control and the plain loop (at least), slowdown over the
-hand-written loop (at most), the batch of 1000 runs and one interactive run (seconds)."""
+           "first_simulate_seconds": 0.5, "cli_seconds": 3.0}
+"""Speedups of the public call over python-control and the plain loop (at least), its
+slowdown over the hand-written loop (at most), the batch of 1000 runs, a warm process's
+first simulate after import and the command line end to end (seconds, at most)."""
 SCENARIOS = (("unicycle", "sine"), ("bicycle", "sine"))
 STEPS = 100_000
 DT = 1e-3
+RECORDED = Path(__file__).resolve().parents[1] / "bench" / "results.json"
+"""The recorded benchmark the book shows (written only with ``--record``)."""
+OUTPUT = Path("out") / "bench" / "results.json"
+"""Where a run writes its table by default."""
 PUBLIC_FIGURES = (
     "No per-step cost of an NR or NMPC controller could be cited precisely here: "
     "Morales-Cuadrado, Baird, Wardi and Coogan, arXiv:2508.14185 (2025), compare NR flow "
@@ -168,125 +169,123 @@ def machine():
 
 def control_system(model, controller, alpha, T):
     """The closed loop as a discrete-time ``control.nlsys``: z + dt F(z, r(t+T)), input r(t+T)."""
-    field = model.closed_loop(controller)
+    field = model.numeric.closed_loop(controller)
 
     def update(t, z, u, params):
         return z + DT * np.array(field(*z, *u, alpha, T))
 
-    return control.nlsys(update, None, inputs=model.m, states=len(model.z), dt=DT,
+    return control.nlsys(update, None, inputs=model.chain.m, states=len(model.chain.z), dt=DT,
                          name=f"{model.name} NR")
 
 
 # --- the measurements ---------------------------------------------------------------------
 
 def scenario(model_name, reference_name, repeats):
-    """The four implementations of one §V scenario, seconds and ratios."""
-    from .references import get_reference
-
-    model, reference = get_model(model_name), get_reference(reference_name)
-    alpha, T = model.paper_alpha, model.paper_T
+    """The public call and three references on one §V scenario: seconds and ratios."""
+    model, reference = paper.get_model(model_name), get_reference(reference_name)
+    setting = paper.setting(model)
+    alpha, T = setting.alpha, setting.T
     z0 = _initial_state(model, reference, {})
     t = np.arange(STEPS + 1) * DT
-    field = model.closed_loop("flat")
 
-    def compiled():
-        return _compiled_run(model, "flat", reference, z0, alpha, T, DT, STEPS)[0]
+    def public():
+        return simulate_one(model_name, reference_name, alpha, T)
 
-    r_ahead = fast.reference_grid(reference, t + T)
-    compiled()
-    z_grid = _compiled_euler(model, "flat", r_ahead, z0, alpha, T, DT)[0]
+    r_ahead = kernels.reference_grid(reference, t + T)
+    z_public = public().z
     _handwritten(model_name, np.array(z0), alpha, T)
     system = control_system(model, "flat", alpha, T)
     seconds = {}
-    seconds["compiled"], z_fast = _median(compiled, 4 * repeats)
-    seconds["compiled_loop"], _ = _median(
-        lambda: _compiled_euler(model, "flat", r_ahead, z0, alpha, T, DT), 4 * repeats)
+    seconds["public"], _ = _median(public, 4 * repeats)
     seconds["handwritten"], z_hand = _median(
         lambda: _handwritten(model_name, np.array(z0), alpha, T), 4 * repeats)
-    seconds["python"], (z_python, _) = _median(
-        lambda: _euler(model, field, reference.position, z0, alpha, T, DT, STEPS),
+    seconds["python"], python = _median(
+        lambda: kernels.python_euler(model, "flat", reference.position, z0, alpha, T, DT, STEPS),
         max(1, repeats // 2))
     seconds["python_control"], response = _median(
         lambda: control.input_output_response(system, t, r_ahead.T, X0=z0),
         max(1, (repeats + 1) // 2))
-    np.testing.assert_array_equal(z_fast, z_grid)
-    np.testing.assert_allclose(z_fast, z_python, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(response.states.T, z_python, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(z_hand, z_python, rtol=1e-6, atol=1e-6)
-    ratios = {"python_control": seconds["python_control"] / seconds["compiled"],
-              "python": seconds["python"] / seconds["compiled"],
-              "handwritten": seconds["compiled"] / seconds["handwritten"]}
+    np.testing.assert_allclose(z_public, python[2], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(response.states.T, python[2], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(z_hand, python[2], rtol=1e-6, atol=1e-6)
+    ratios = {"python_control": seconds["python_control"] / seconds["public"],
+              "python": seconds["python"] / seconds["public"],
+              "handwritten": seconds["public"] / seconds["handwritten"]}
     return {"model": model_name, "reference": reference_name, "controller": "flat",
             "steps": STEPS, "dt": DT, "alpha": alpha, "T": T, "seconds": seconds,
             "ratios": ratios,
             "met": {"python_control": ratios["python_control"] >= TARGETS["python_control"],
                     "python": ratios["python"] >= TARGETS["python"],
                     "handwritten": ratios["handwritten"] <= TARGETS["handwritten"]},
+            "public_call": f"flatnr.simulate({model_name!r}, {reference_name!r}, {alpha:g}, "
+                           f"{T:g}) (defaults: dt = 1e-3 s, t_final = 100 s)",
             "python_control_scheme": "discrete-time nlsys, update z + dt F(z, r(t+T)) "
                                      "(forward Euler on the same grid)"}
 
 
-_JIT_SCRIPT = """
+_START_SCRIPT = """
 import json, sys, time
-import numpy as np
 start = time.perf_counter()
 import flatnr
-from flatnr import fast
 result = {"import": time.perf_counter() - start}
 for name in sys.argv[1:]:
-    model, reference = flatnr.get_model(name), flatnr.sine()
-    step = {}
+    setting = flatnr.paper.setting(name)
     start = time.perf_counter()
-    fast.kernel_source(model, "flat")
-    step["sympy_codegen"] = time.perf_counter() - start
-    start = time.perf_counter()
-    kernel = fast.kernel(model, "flat")
-    step["import_module"] = time.perf_counter() - start
-    start = time.perf_counter()
-    r = fast.reference_grid(reference, np.arange(3) * 1e-3)
-    step["reference_grid"] = time.perf_counter() - start
-    z = np.array([12.0, -4.0] + [1.0] * (len(model.z) - 2))
-    start = time.perf_counter()
-    kernel.euler(z, r, r, 0, 1.0, 0.5, 1e-3, 1e-9, np.empty((3, len(z))),
-                 np.empty(2, dtype=np.int64), np.empty(len(z)))
-    step["euler"] = time.perf_counter() - start
-    start = time.perf_counter()
-    one = np.ones(1)
-    kernel.batch(z[None], r[None], np.zeros(1, dtype=np.int64), one, one * 0.5, 1e-3, r, 0,
-                 1e-9, np.empty(1, dtype=np.int64), np.empty(1, dtype=np.int64), np.empty(1),
-                 np.empty(1), np.empty((1, len(z))))
-    step["batch"] = time.perf_counter() - start
-    start = time.perf_counter()
-    fast.fused(model, "flat", reference).euler(z, 2, r, 0, 1.0, 0.5, 1e-3, 1e-9,
-                                               np.empty((3, len(z))),
-                                               np.empty(2, dtype=np.int64), np.empty(len(z)))
-    step["fused"] = time.perf_counter() - start
-    result[name] = step
+    flatnr.simulate(name, "sine", setting.alpha, setting.T)
+    result[name] = time.perf_counter() - start
 print(json.dumps(result))
 """
 
 
-def jit_costs(models):
-    """Code generation and compilation in fresh processes: cold (empty cache), then warm."""
-    costs = {}
+def _environment(directory):
+    environment = dict(os.environ, FLATNR_CACHE=directory)
+    root = str(Path(__file__).resolve().parents[1])
+    environment["PYTHONPATH"] = os.pathsep.join(filter(None, [root,
+                                                             environment.get("PYTHONPATH")]))
+    return environment
+
+
+def start_costs(models, repeats):
+    """A new process's import and first :func:`flatnr.simulate` per model: once with an empty
+    cache (cold: derivation, code generation, compilation), then warm (median)."""
     with tempfile.TemporaryDirectory() as directory:
-        environment = dict(os.environ, FLATNR_CACHE=directory)
-        environment.pop("NUMBA_CACHE_DIR", None)
-        root = str(Path(__file__).resolve().parents[1])
-        environment["PYTHONPATH"] = os.pathsep.join(
-            filter(None, [root, environment.get("PYTHONPATH")]))
-        for state in ("cold", "warm"):
-            output = subprocess.run([sys.executable, "-c", _JIT_SCRIPT, *models], check=True,
+        environment = _environment(directory)
+
+        def once():
+            output = subprocess.run([sys.executable, "-c", _START_SCRIPT, *models], check=True,
                                     capture_output=True, text=True, env=environment).stdout
-            costs[state] = json.loads(output.strip().splitlines()[-1])
-    return costs
+            return json.loads(output.strip().splitlines()[-1])
+
+        cold = once()
+        warm = [once() for _ in range(repeats)]
+    median = {key: statistics.median(run[key] for run in warm) for key in warm[0]}
+    return {"cold": cold, "warm": median,
+            "met": all(median[name] <= TARGETS["first_simulate_seconds"] for name in models)}
+
+
+def cli_cost(repeats):
+    """``python -m flatnr simulate bicycle sine --csv F --plot G`` end to end, warm cache."""
+    with tempfile.TemporaryDirectory() as directory:
+        command = [sys.executable, "-m", "flatnr", "simulate", "bicycle", "sine",
+                   "--csv", str(Path(directory) / "run.csv"),
+                   "--plot", str(Path(directory) / "run.png")]
+        environment = _environment(os.environ.get("FLATNR_CACHE") or
+                                   str(Path(directory) / "cache"))
+
+        def run():
+            subprocess.run(command, check=True, capture_output=True, env=environment)
+
+        run()
+        seconds, _ = _median(run, repeats)
+    return {"command": "python -m flatnr simulate bicycle sine --csv F --plot G",
+            "seconds": seconds, "met": seconds <= TARGETS["cli_seconds"]}
 
 
 def batch(model_name, repeats):
     """1000 runs of §V's sine: a 40 × 25 grid of α and T around the paper's values."""
-    model = get_model(model_name)
-    alphas = np.linspace(0.5, 2.0, 40) * model.paper_alpha
-    horizons = np.linspace(0.5, 1.5, 25) * model.paper_T
+    model, setting = paper.get_model(model_name), paper.setting(model_name)
+    alphas = np.linspace(0.5, 2.0, 40) * setting.alpha
+    horizons = np.linspace(0.5, 1.5, 25) * setting.T
     alpha, T = (values.ravel() for values in np.meshgrid(alphas, horizons, indexing="ij"))
     simulate_batch(model, "sine", alpha=alpha[:2], T=T[:2], t_final=0.01)
     seconds, summary = _median(lambda: simulate_batch(model, "sine", alpha=alpha, T=T,
@@ -297,48 +296,36 @@ def batch(model_name, repeats):
             "met": seconds <= TARGETS["batch_seconds"]}
 
 
-def interactive(model_name, repeats):
-    """One full :func:`flatnr.simulate` of §V's sine (trajectory, inputs, Ψ, errors)."""
-    model = get_model(model_name)
-
-    def run():
-        return simulate_one(model, "sine", model.paper_alpha, model.paper_T, t_final=STEPS * DT)
-
-    run()
-    seconds, _ = _median(run, repeats)
-    return {"model": model_name, "seconds": seconds,
-            "met": seconds <= TARGETS["interactive_seconds"]}
-
-
 def per_step(model_name, controller, repeats):
     """µs per compiled Euler step (controller, dynamics, checks, storage), r(t+T) tabulated."""
-    from .references import sine
-
-    model, reference = get_model(model_name), sine()
+    model, reference = paper.get_model(model_name), get_reference("sine")
     z0 = _initial_state(model, reference, {})
-    alpha, T = model.paper_alpha, model.paper_T
-    r_ahead = fast.reference_grid(reference, np.arange(STEPS + 1) * DT + T)
-    kernel = fast.kernel(model, controller)
+    setting = paper.setting(model)
+    r_ahead = kernels.reference_grid(reference, np.arange(STEPS + 1) * DT + setting.T)
+    kernel = kernels.kernel(model, controller)
     arrays = (np.empty((STEPS + 1, len(z0))), np.empty(STEPS, dtype=np.int64), np.empty(len(z0)))
 
     def run():
-        return kernel.euler(np.array(z0), r_ahead, np.empty((0, model.m)), 0, alpha, T, DT,
-                            SINGULAR_TOLERANCE, *arrays)
+        return kernel.euler(np.array(z0), r_ahead, np.empty((0, model.chain.m)), 0,
+                            setting.alpha, setting.T, DT, SINGULAR_TOLERANCE, *arrays)
 
     run()
     seconds, (status, *_) = _median(run, repeats)
     return seconds / STEPS * 1e6 if status == 0 else math.nan
 
 
-def run(repeats=5, batch_repeats=3):
-    """All measurements, as a JSON-ready dict."""
+def run(repeats=5, batch_repeats=3, *, quick=False):
+    """All measurements, as a JSON-ready dict (``quick``: the public-call rows only)."""
     models = sorted({name for name, _ in SCENARIOS})
-    return {
-        "machine": machine(), "targets": TARGETS,
-        "scenarios": [scenario(name, reference, repeats) for name, reference in SCENARIOS],
-        "jit": jit_costs(models),
+    results = {"machine": machine(), "targets": TARGETS,
+               "scenarios": [scenario(name, reference, repeats)
+                             for name, reference in SCENARIOS]}
+    if quick:
+        return results
+    return results | {
+        "start": start_costs(models, repeats),
+        "cli": cli_cost(max(1, repeats // 2)),
         "batch": [batch(name, batch_repeats) for name in models],
-        "interactive": [interactive(name, repeats) for name in models],
         "per_step_us": {name: {c: per_step(name, c, repeats) for c in ("flat", "direct")}
                         for name in models},
         "public_figures": PUBLIC_FIGURES,
@@ -350,52 +337,64 @@ def table(results):
     lines = [f"{results['machine']['cpu']}, {results['machine']['cores']} cores, "
              f"load {results['machine']['load_average'][0]:.2f}, "
              f"{results['machine']['date']}", ""]
-    lines.append(f"{'scenario':18} {'control [s]':>11} {'python [s]':>10} {'fast [ms]':>9} "
-                 f"{'loop [ms]':>9} {'hand [ms]':>9} {'×control':>9} {'×python':>8} "
-                 f"{'/hand':>6}")
+    lines.append(f"{'scenario':16} {'simulate [ms]':>13} {'hand [ms]':>9} {'/hand':>6} "
+                 f"{'control [s]':>11} {'×control':>9} {'python [s]':>10} {'×python':>8}")
     for s in results["scenarios"]:
         sec, ratio = s["seconds"], s["ratios"]
-        lines.append(f"{s['model'] + ' ' + s['reference']:18} {sec['python_control']:11.2f} "
-                     f"{sec['python']:10.3f} {sec['compiled'] * 1e3:9.2f} "
-                     f"{sec['compiled_loop'] * 1e3:9.2f} {sec['handwritten'] * 1e3:9.2f} "
-                     f"{ratio['python_control']:9.0f} {ratio['python']:8.1f} "
-                     f"{ratio['handwritten']:6.2f}")
-    lines.append(f"targets: ×control >= {TARGETS['python_control']:.0f}, ×python >= "
-                 f"{TARGETS['python']:.0f}, /hand <= {TARGETS['handwritten']}")
-    lines.append("")
-    for state, costs in results["jit"].items():
-        for name, step in costs.items():
-            if name != "import":
-                lines.append(f"jit {state:4} {name:8} " + ", ".join(
-                    f"{key} {value:.3f} s" for key, value in step.items()))
-    for b in results["batch"]:
-        lines.append(f"batch {b['model']:8} {b['runs']} runs × {b['steps']} steps: "
-                     f"{b['seconds']:.2f} s (target <= {TARGETS['batch_seconds']:.0f} s), "
-                     f"{b['diverged']} diverged")
-    for i in results["interactive"]:
-        lines.append(f"interactive {i['model']:8} simulate(): {i['seconds'] * 1e3:.1f} ms "
-                     f"(target <= {TARGETS['interactive_seconds'] * 1e3:.0f} ms)")
-    for name, costs in results["per_step_us"].items():
-        lines.append(f"per step {name:8} " + ", ".join(f"{c} {us:.3f} µs"
-                                                       for c, us in costs.items()))
-    lines.append("")
-    lines.append(results["public_figures"])
+        lines.append(f"{s['model'] + ' ' + s['reference']:16} {sec['public'] * 1e3:13.2f} "
+                     f"{sec['handwritten'] * 1e3:9.2f} {ratio['handwritten']:6.2f} "
+                     f"{sec['python_control']:11.2f} {ratio['python_control']:9.0f} "
+                     f"{sec['python']:10.3f} {ratio['python']:8.1f}")
+    lines.append(f"targets: /hand <= {TARGETS['handwritten']}, ×control >= "
+                 f"{TARGETS['python_control']:.0f}, ×python >= {TARGETS['python']:.0f}")
+    if "start" in results:
+        lines.append("")
+        for state, costs in results["start"].items():
+            if state != "met":
+                lines.append(f"new process, {state} cache: import {costs['import']:.3f} s, "
+                             f"first simulate " + ", ".join(
+                                 f"{name} {value:.3f} s" for name, value in costs.items()
+                                 if name != "import"))
+        lines.append(f"target: warm first simulate <= {TARGETS['first_simulate_seconds']} s "
+                     f"after import")
+        c = results["cli"]
+        lines.append(f"command line: {c['command']}: {c['seconds']:.2f} s "
+                     f"(target <= {TARGETS['cli_seconds']:.0f} s)")
+        for b in results["batch"]:
+            lines.append(f"batch {b['model']:8} {b['runs']} runs × {b['steps']} steps: "
+                         f"{b['seconds']:.2f} s (target <= {TARGETS['batch_seconds']:.0f} s), "
+                         f"{b['diverged']} diverged")
+        for name, costs in results["per_step_us"].items():
+            lines.append(f"per step {name:8} " + ", ".join(f"{c} {us:.3f} µs"
+                                                           for c, us in costs.items()))
+        lines.append("")
+        lines.append(results["public_figures"])
     return "\n".join(lines)
 
 
 def main(argv=None):
-    """``python -m flatnr bench [--output PATH] [--repeats N] [--batch-repeats N]``."""
+    """``python -m flatnr bench [--output PATH | --record] [--repeats N] [--batch-repeats N]``."""
     parser = argparse.ArgumentParser(prog="flatnr bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--output", default="bench/results.json",
-                        help="where to write the JSON table (default bench/results.json)")
+    parser.add_argument("--output", type=Path, default=OUTPUT,
+                        help=f"where to write the JSON table (default {OUTPUT})")
+    parser.add_argument("--record", action="store_true",
+                        help=f"write the recorded table the book shows, {RECORDED.name} in "
+                             f"bench/")
     parser.add_argument("--repeats", type=int, default=5, help="repeats per median (default 5)")
     parser.add_argument("--batch-repeats", type=int, default=3,
                         help="repeats of the 1000-run batch (default 3)")
     arguments = parser.parse_args(argv)
-    results = run(max(1, arguments.repeats), max(1, arguments.batch_repeats))
+    repeats = require_count("--repeats", arguments.repeats, "repeats per median")
+    batch_repeats = require_count("--batch-repeats", arguments.batch_repeats,
+                                  "repeats of the batch")
+    output = RECORDED if arguments.record else arguments.output
+    if output.is_dir() or not output.parent.is_dir() and output.parent.exists():
+        raise ParameterError("--output", f"{output} is not a file path; give a .json file")
+    results = run(repeats, batch_repeats)
     print(table(results))
-    output = Path(arguments.output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    output.write_text(json.dumps(results, indent=2) + "\n")
+    temporary = output.with_name(f".{output.name}.{os.getpid()}.tmp")
+    temporary.write_text(json.dumps(results, indent=2) + "\n")
+    os.replace(temporary, output)
     print(f"\nwrote {output}")
     return 0

@@ -1,0 +1,140 @@
+"""Many Euler runs of one closed loop, compiled and in parallel over the runs (§V)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kernels
+from .errors import ParameterError, require_number
+from .model import FlatModel, initial_keyword
+from .references import Reference
+from .simulation import _SINGULAR, SINGULAR_TOLERANCE, _initial_state, _steps, _values, arguments
+
+
+@dataclass(frozen=True)
+class BatchSummary:
+    """Per-run summaries of :func:`simulate_batch` (no trajectory is kept).
+
+    Attributes
+    ----------
+    alpha, T : numpy.ndarray, shape (runs,)
+        The speedup and horizon [s] of each run.
+    z0 : numpy.ndarray, shape (runs, len(z_names))
+        The initial states.
+    final_error : numpy.ndarray, shape (runs,)
+        |r - y| at ``t_final`` (NaN for a stopped run).
+    max_error : numpy.ndarray, shape (runs,)
+        Its maximum over [``after``, t_final] (NaN for a stopped run).
+    diverged : numpy.ndarray of bool
+        Whether the run stopped (non-finite state or singular set, as
+        :class:`flatnr.TrajectoryError` in :func:`flatnr.simulate`).
+    singular : numpy.ndarray of bool
+        Whether it stopped on the singular set.
+    failure_time : numpy.ndarray
+        When it stopped [s] (NaN otherwise).
+    """
+
+    model: FlatModel
+    reference: Reference
+    controller: str
+    dt: float
+    t_final: float
+    after: float
+    alpha: np.ndarray
+    T: np.ndarray
+    z0: np.ndarray
+    z_names: tuple
+    final_error: np.ndarray
+    max_error: np.ndarray
+    diverged: np.ndarray
+    singular: np.ndarray
+    failure_time: np.ndarray
+
+
+_BLOCK_BYTES = 64e6
+"""Memory for the tabulated r(t_n + T) of one block of horizons."""
+
+
+def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, controller="flat",
+                   after=20.0, **initial):
+    """Many Euler runs of one closed loop, compiled and in parallel over the runs (§V).
+
+    Parameters
+    ----------
+    model, reference, dt, t_final, controller
+        As in :func:`flatnr.simulate`.
+    alpha, T : float or array_like, shape (runs,)
+        Speedups and horizons [s].
+    after : float
+        Start of the window of the maximum error [s].
+    **initial : float or array_like, shape (runs,)
+        Initial values by keyword, as in :func:`flatnr.simulate`.
+
+    All of ``alpha``, ``T`` and the initial values are broadcast together to one
+    value per run; r(t_n + T) is tabulated once per distinct T.
+
+    Returns
+    -------
+    BatchSummary
+
+    Raises
+    ------
+    ParameterError
+        For a bad argument, named.
+    """
+    values = {"alpha": alpha, "T": T, **initial}
+    for name, value in values.items():
+        if np.ndim(value) > 1:
+            raise ParameterError(name, "must be a number or a 1-D array (one value per run)")
+    try:
+        arrays = dict(zip(values, np.broadcast_arrays(*map(np.atleast_1d, values.values())),
+                          strict=True))
+    except ValueError:
+        lengths = {name: np.size(value) for name, value in values.items() if np.ndim(value)}
+        raise ParameterError(next(iter(lengths)), f"the arrays have different lengths "
+                                                  f"{lengths}; give one value per run") from None
+    model, reference, alpha, T, dt, t_final = arguments(
+        model, reference, arrays.pop("alpha"), arrays.pop("T"), dt, t_final, controller)
+    after = require_number("after", after, "the start of the max-error window",
+                           positive=False)
+    if after < 0:
+        raise ParameterError("after", f"must be >= 0, got {after}")
+    chain = model.chain
+    runs = len(alpha)
+    columns = [_values(value) for value in arrays.values()]
+    z0, starts = np.empty((runs, len(chain.z))), {}
+    for i in range(runs):
+        run = tuple(column[i] for column in columns)
+        if run not in starts:
+            starts[run] = _initial_state(model, reference, dict(zip(arrays, run, strict=True)))
+        z0[i] = starts[run]
+    steps = _steps(t_final, dt, model.chain.m)
+    t = np.arange(steps + 1) * dt
+    r = kernels.reference_grid(reference, t)
+    start = int(np.searchsorted(t, after))
+    kernel = kernels.kernel(model, controller)
+    status, index = np.zeros(runs, dtype=np.int64), np.zeros(runs, dtype=np.int64)
+    final, worst, last = np.empty(runs), np.empty(runs), np.empty((runs, len(chain.z)))
+    horizons, block = np.unique(T, return_inverse=True)
+    size = max(1, int(_BLOCK_BYTES // ((steps + 1) * chain.m * 8)))
+    for first in range(0, len(horizons), size):
+        chosen = horizons[first:first + size]
+        blocks = kernels.reference_grid(reference, (t[None, :] + chosen[:, None]).ravel())
+        members = np.flatnonzero((block >= first) & (block < first + len(chosen)))
+        outputs = (np.empty(len(members), dtype=np.int64), np.empty(len(members), dtype=np.int64),
+                   np.empty(len(members)), np.empty(len(members)),
+                   np.empty((len(members), len(chain.z))))
+        kernel.batch(z0[members], blocks.reshape(len(chosen), steps + 1, chain.m),
+                     block[members] - first, alpha[members], T[members], dt, r, start,
+                     SINGULAR_TOLERANCE, *outputs)
+        for array, output in zip((status, index, final, worst, last), outputs, strict=True):
+            array[members] = output
+    diverged = status != 0
+    final[diverged] = np.nan
+    worst[diverged | (start > steps)] = np.nan
+    return BatchSummary(
+        model=model, reference=reference, controller=controller, dt=dt, t_final=t_final,
+        after=after, alpha=alpha, T=T, z0=z0,
+        z_names=tuple(initial_keyword(c)[:-1] for c in chain.z),
+        final_error=final, max_error=worst, diverged=diverged, singular=status == _SINGULAR,
+        failure_time=np.where(diverged, index * dt, np.nan))

@@ -1,0 +1,83 @@
+"""The NR tracking controllers of a declared model, as sympy expressions of u̇_d (§III, §IV).
+
+Each is u̇_d in z, r(t+T) (the symbols of :func:`flatnr.symbols.reference_ahead`),
+``alpha`` and ``T``, with e = r(t+T) - g(z) and g the chain's predictor:
+
+* "flat": ν̇ = α (∂g/∂ν)^{-1} e mapped through Φ (eq. closed-loop-controller);
+* "direct": u̇_d = α (∂g/∂u_d)^{-1} e (eq. controller on the extended model);
+* "direct+extra": "direct" plus ∂u_d/∂ỹ·ỹ̇ (§III-C), written that way, not through Φ:
+  §III-C's claim is that it equals "flat";
+* "modified": ν̇ = (∂g/∂ν)^{-1}(α e - ∂g/∂ỹ ỹ̇) mapped through Φ (§III-B);
+* "paper": the model's printed closed form (§IV), from :mod:`flatnr.paper`.
+"""
+
+import sympy as sp
+
+from .cache import derived
+from .errors import ParameterError
+from .symbols import T, alpha, reference_ahead
+
+CONTROLLERS = ("flat", "direct", "direct+extra", "modified", "paper")
+"""Controller names; "paper" stays last (only the paper's models have a printed form)."""
+
+
+def check_name(name):
+    """``name`` if it is a controller name, else ParameterError naming ``controller``."""
+    if name not in CONTROLLERS:
+        raise ParameterError("controller", f"unknown controller {name!r}; use one of "
+                                           f"{', '.join(CONTROLLERS)}")
+    return name
+
+
+class Controllers:
+    """The controllers of ``model`` (a :class:`flatnr.FlatModel`), derived on first use."""
+
+    def __init__(self, model):
+        self.model = model
+        self.chain = model.chain
+        self.declaration_key = model.declaration_key
+
+    def __repr__(self):
+        return f"<Controllers of the {self.model.name}>"
+
+    def __getitem__(self, name):
+        """u̇_d of the controller ``name`` (a sympy Matrix)."""
+        check_name(name)
+        if name == "paper":
+            from .paper import printed_controls
+
+            return printed_controls(self.model)
+        return getattr(self, name.replace("+", "_"))
+
+    @property
+    def _error(self):
+        return reference_ahead(self.chain.m) - self.chain.predictor
+
+    @property
+    def _inverse_gain(self):
+        return sp.factorial(self.chain.k + 1) / T ** (self.chain.k + 1)
+
+    @derived
+    def flat(self):
+        """ν̇ = α (∂g/∂ν)^{-1} e mapped through Φ (eq. closed-loop-controller)."""
+        chain = self.chain
+        return chain.extra_terms + chain.du_dnu * alpha * self._inverse_gain * self._error
+
+    @derived
+    def direct(self):
+        """u̇_d = α (∂g/∂u_d)^{-1} e (eq. controller on the extended model)."""
+        return sp.simplify(alpha * self.chain.dg_du.inv() * self._error)
+
+    @property
+    def direct_extra(self):
+        """"direct" plus ∂u_d/∂ỹ·ỹ̇ (§III-C)."""
+        return self.direct + self.chain.extra_terms
+
+    @derived
+    def modified(self):
+        """ν̇ = (∂g/∂ν)^{-1}(α e - ∂g/∂ỹ ỹ̇) mapped through Φ (§III-B)."""
+        chain = self.chain
+        drift = sum((T**i / sp.factorial(i) * chain.flag[i + 1] for i in range(chain.k + 1)),
+                    sp.zeros(chain.m, 1))
+        return chain.extra_terms + chain.du_dnu * self._inverse_gain * (alpha * self._error
+                                                                          - drift)

@@ -1,0 +1,63 @@
+"""The two errors flatnr raises, and the checks of numeric arguments that raise the first.
+
+:class:`ParameterError` is the one error type for a bad argument, library-wide;
+:class:`TrajectoryError` is a closed loop that failed while it ran.
+"""
+
+import math
+
+import numpy as np
+
+
+class ParameterError(ValueError):
+    """A bad argument: the message names the parameter and says how to fix it.
+
+    Attributes
+    ----------
+    parameter : str
+        The name of the offending argument (as the caller spelled it).
+    """
+
+    def __init__(self, parameter, message):
+        super().__init__(f"{parameter}: {message}")
+        self.parameter = parameter
+
+
+class TrajectoryError(ArithmeticError):
+    """The closed loop diverged, reached the singular set of ∂g/∂u_d, or could not be
+    integrated.
+
+    Attributes
+    ----------
+    time : float
+        When it happened [s] (NaN when unknown).
+    state : numpy.ndarray
+        The last finite closed-loop state z before it happened.
+    """
+
+    def __init__(self, message, time, state):
+        super().__init__(message)
+        self.time = time
+        self.state = state
+
+
+def require_number(name, value, fix, *, positive=True):
+    """``value`` as a float; ParameterError naming ``name`` when it is not a finite real
+    number (or not > 0 with ``positive``). Booleans are refused: ``True`` is not 1 here."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+        if not (isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"):
+            raise ParameterError(name, f"must be a real number, got {value!r} ({fix})")
+    number = float(value)
+    if not math.isfinite(number) or (positive and number <= 0):
+        raise ParameterError(name, f"must be a finite number{' > 0' if positive else ''}, "
+                                   f"got {value!r} ({fix})")
+    return number
+
+
+def require_count(name, value, fix, *, minimum=1):
+    """``value`` as an int >= ``minimum``; ParameterError naming ``name`` otherwise."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise ParameterError(name, f"must be a whole number >= {minimum}, got {value!r} ({fix})")
+    if value < minimum:
+        raise ParameterError(name, f"must be >= {minimum}, got {value} ({fix})")
+    return int(value)

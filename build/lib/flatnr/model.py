@@ -1,0 +1,404 @@
+"""A differentially flat model, declared once in sympy, and the checks of its declaration.
+
+A declaration gives the dynamics ``f(x, u)``, the flat output ``y = h(x)``, the flat
+parametrisation Φ (every state and input as a function of ``y, ẏ, …``; §II-B) and
+the parameters with their values and units. Everything else is derived from it,
+on first use, by :class:`flatnr.chain.FlatChain` (the flat chain, Ψ, the predictor),
+:class:`flatnr.controllers.Controllers` (the NR controllers) and
+:class:`flatnr.numeric.NumericModel` (numeric functions).
+"""
+
+import hashlib
+from functools import cached_property
+
+import numpy as np
+import sympy as sp
+
+from . import cache
+from .chain import FlatChain
+from .controllers import Controllers
+from .errors import ParameterError, require_number
+from .numeric import NumericModel
+from .symbols import (
+    T,
+    alpha,
+    chain_derivative,
+    flat_output_derivatives,
+    is_flat_output_derivative,
+    t,
+)
+
+CHECK_POINTS = 24
+"""Random flat states at which a declaration's Φ is checked numerically."""
+CHECK_TOLERANCE = 1e-6
+"""Relative residual above which Φ is refused (rounding stays far below it; an
+inconsistent Φ is off by O(1))."""
+_RESERVED = {alpha.name, T.name, t.name, "s"}
+_CHECKS = {}
+"""The lambdified checks of Φ per declaration key (parameters are arguments)."""
+
+
+def _rows(values, count):
+    """A lambdified tuple of outputs as an array (outputs, count)."""
+    return np.array([np.broadcast_to(np.asarray(value, dtype=float), (count,))
+                     for value in values])
+
+
+def _symbols(name, values):
+    try:
+        symbols = tuple(values)
+    except TypeError:
+        raise ParameterError(name, f"give a sequence of sympy Symbols, got {values!r}") from None
+    for symbol in symbols:
+        if not isinstance(symbol, sp.Symbol):
+            raise ParameterError(name, f"{symbol!r} is not a sympy Symbol; declare it with "
+                                       f"sympy.Symbol(...)")
+    return symbols
+
+
+def _matrix(name, values, rows):
+    try:
+        matrix = sp.Matrix([sp.sympify(v) for v in values])
+    except (TypeError, sp.SympifyError):
+        raise ParameterError(name, f"give one sympy expression per {rows}, got {values!r}") \
+            from None
+    return matrix
+
+
+def _assumption_problem(symbol, value):
+    """Why ``value`` contradicts the sympy assumptions of ``symbol`` (None when it does not)."""
+    checks = (("positive", value > 0), ("negative", value < 0), ("nonnegative", value >= 0),
+              ("nonpositive", value <= 0), ("nonzero", value != 0),
+              ("integer", float(value).is_integer()))
+    for assumption, holds in checks:
+        if getattr(symbol, f"is_{assumption}") and not holds:
+            return f"{symbol.name} is declared {assumption}"
+    return None
+
+
+def _parameter_value(symbol, value):
+    number = require_number(symbol.name, value, "give a finite real value", positive=False)
+    problem = _assumption_problem(symbol, number)
+    if problem:
+        raise ParameterError(symbol.name, f"got {value!r}, but {problem}; give a value that "
+                                          f"satisfies it")
+    return number
+
+
+class FlatModel:
+    """A differentially flat model, declared once; the rest is derived (§II-B, §III, §IV).
+
+    Parameters
+    ----------
+    name : str
+        The model's name (used in messages and file names).
+    states, inputs : sequence of sympy.Symbol
+        The state x (n symbols) and input u (m symbols).
+    dynamics : sequence of sympy expressions
+        ``f(x, u)``, one per state, in the states, inputs and parameters.
+    flat_output : sequence of sympy expressions
+        ``y = h(x)``, m expressions in the states and parameters.
+    parametrisation : dict
+        Φ: every state and input as an expression of the symbols ``y_i^(j)``
+        (:func:`flatnr.symbols.flat_output_derivative`) and the parameters.
+    parameters : dict, optional
+        ``{symbol: (value, unit)}`` for every other symbol of the declaration; a
+        value must satisfy the symbol's sympy assumptions (``positive=True`` …).
+
+    Raises
+    ------
+    ParameterError
+        When the declaration is incomplete or inconsistent: a symbol that is neither a
+        state, an input nor a parameter; a parameter given without its unit; Φ missing
+        a state or input; Φ that is not a flat parametrisation of the dynamics (its
+        residual d/dt Φ(x) - f(Φ(x), Φ(u)) is checked at random flat states, as is the
+        round trip Ψ(Φ(w)) = w); chain orders that do not fit Assumption 4.
+
+    Attributes
+    ----------
+    chain : flatnr.chain.FlatChain
+        k, z = (x_d, u_d), Ψ, Φ, the predictor, the singular set.
+    controllers : flatnr.controllers.Controllers
+        ``controllers["flat"]`` … the NR controllers' u̇_d.
+    numeric : flatnr.numeric.NumericModel
+        Numeric functions at the parameter values.
+    """
+
+    def __init__(self, name, *, states, inputs, dynamics, flat_output, parametrisation=None,
+                 parameters=None):
+        if not isinstance(name, str) or not name.strip():
+            raise ParameterError("name", f"give the model a non-empty name, got {name!r}")
+        self.name = name
+        self.states = _symbols("states", states)
+        self.inputs = _symbols("inputs", inputs)
+        self.dynamics = _matrix("dynamics", dynamics, "state")
+        self.flat_output = _matrix("flat_output", flat_output, "input")
+        self.parameters = self._checked_parameters(parameters)
+        self.parametrisation = self._checked_parametrisation(parametrisation)
+        self._check_symbols()
+        self._check_chain()
+        self._check_flatness()
+
+    # --- the checks of the declaration ---------------------------------------------
+
+    def _checked_parameters(self, parameters):
+        if parameters is None:
+            return {}
+        if not isinstance(parameters, dict):
+            raise ParameterError("parameters", f"give a dict {{symbol: (value, unit)}}, "
+                                               f"got {parameters!r}")
+        checked = {}
+        for symbol, entry in parameters.items():
+            if not isinstance(symbol, sp.Symbol):
+                raise ParameterError("parameters", f"the key {symbol!r} is not a sympy Symbol")
+            if not (isinstance(entry, tuple | list) and len(entry) == 2
+                    and isinstance(entry[1], str)):
+                raise ParameterError(symbol.name, f"give (value, unit), e.g. ({entry!r}, "
+                                                  f"\"m\"), got {entry!r}")
+            checked[symbol] = (_parameter_value(symbol, entry[0]), entry[1])
+        return checked
+
+    def _checked_parametrisation(self, parametrisation):
+        if parametrisation is None:
+            raise ParameterError("parametrisation", "give Φ: every state and input as an "
+                                 "expression of flatnr.symbols.flat_output_derivative(i, j)")
+        if not isinstance(parametrisation, dict):
+            raise ParameterError("parametrisation", f"give a dict {{symbol: expression}}, got "
+                                                    f"{parametrisation!r}")
+        missing = [s.name for s in self.states + self.inputs if s not in parametrisation]
+        if missing:
+            raise ParameterError("parametrisation", f"Φ must give every state and input, "
+                                                    f"missing {missing}")
+        return {symbol: sp.sympify(value) for symbol, value in parametrisation.items()}
+
+    def _check_symbols(self):
+        n, m = len(self.states), len(self.inputs)
+        declared = self.states + self.inputs + tuple(self.parameters)
+        names = [s.name for s in declared]
+        duplicates = sorted({name for name in names if names.count(name) > 1})
+        if duplicates:
+            raise ParameterError("states", f"the names {duplicates} are declared twice")
+        reserved = sorted(set(names) & _RESERVED | {s for s in names if s.startswith("r_")})
+        if reserved:
+            raise ParameterError("states", f"the names {reserved} are flatnr's own symbols "
+                                           f"(alpha, T, t, s, r_i); rename them")
+        if self.dynamics.rows != n:
+            raise ParameterError("dynamics", f"give one expression per state ({n}), got "
+                                             f"{self.dynamics.rows}")
+        if self.flat_output.rows != m:
+            raise ParameterError("flat_output", f"a flat output has as many components as "
+                                                f"there are inputs ({m}), got "
+                                                f"{self.flat_output.rows}")
+        parameters = set(self.parameters)
+        where = {"dynamics": (self.dynamics, set(self.states) | set(self.inputs)),
+                 "flat_output": (self.flat_output, set(self.states))}
+        for part, (expressions, allowed) in where.items():
+            extra = expressions.free_symbols - allowed - parameters
+            if extra:
+                self._unknown(part, extra, "states" if part == "flat_output" else
+                              "states, inputs")
+        for symbol, expression in self.parametrisation.items():
+            extra = {s for s in expression.free_symbols
+                     if not is_flat_output_derivative(s)} - parameters
+            if extra:
+                self._unknown(f"parametrisation[{symbol.name}]", extra, "y_i^(j)")
+
+    @staticmethod
+    def _unknown(part, extra, allowed):
+        names = sorted(s.name for s in extra)
+        raise ParameterError(part, f"the symbols {names} are neither {allowed} nor parameters; "
+                                   f"declare them in parameters={{symbol: (value, unit)}}")
+
+    def _check_chain(self):
+        chain = self.chain
+        if any(chain._order(u) < 0 for u in self.inputs) or chain.r < 2:
+            raise ParameterError("parametrisation", "Φ of the inputs must use y^(2) at least "
+                                 "(k = r - 2 >= 0, §III)")
+        if len(chain.u_d) != chain.m or len(chain.x_d) != chain.m * (chain.k + 1) \
+                or len(chain.x_d) + len(chain.u_d) != len(chain.z):
+            raise ParameterError(
+                "parametrisation",
+                f"Assumption 4 needs {chain.m * (chain.k + 1)} components of z in ỹ and "
+                f"{chain.m} in ν, got x_d = {chain.x_d}, u_d = {chain.u_d}")
+
+    def _check_flatness(self):
+        key = f"check:{self.numeric_key}:{CHECK_POINTS}:{CHECK_TOLERANCE}"
+        cache.memoize(key, lambda: self._verify_parametrisation() or b"consistent", "check")
+
+    def _checks(self):
+        """Lambdified checks of Φ with the parameters as arguments, once per declaration."""
+        if self.declaration_key not in _CHECKS:
+            chain, m = self.chain, self.chain.m
+            order = max(chain._order(s) for s in self.states + self.inputs)
+            top = sum(flat_output_derivatives(m, order + 1), [])
+            parameters = sorted(self.parameters, key=lambda s: s.name)
+            substitution = {s: self.parametrisation[s] for s in self.states + self.inputs}
+            flow = self.dynamics.xreplace(substitution)
+            residual = sp.Matrix([chain_derivative(self.parametrisation[x], m)
+                                  for x in self.states]) - flow
+            phi = sp.Matrix([*chain.phi, sp.Mul(*chain.singular_factors).xreplace(
+                dict(zip(chain.z, chain.phi, strict=True)))])
+
+            def function(arguments, expressions):
+                return sp.lambdify([*arguments, *parameters], tuple(expressions), "numpy",
+                                   cse=True)
+
+            _CHECKS[self.declaration_key] = (
+                top, parameters, function(top, residual), function(top, flow.applyfunc(sp.Abs)),
+                function(list(chain.w), phi), function(list(chain.z), chain.psi))
+        return _CHECKS[self.declaration_key]
+
+    def random_flat_states(self, count, *, seed=0, scale=2.0):
+        """``count`` random flat states w (columns, shape (m(k+2), ≤ count)), uniform in
+        ±``scale``, at which Φ is finite and off the singular set of ∂g/∂u_d."""
+        _, parameters, _, _, phi, _ = self._checks()
+        values = [self.parameter_values[p] for p in parameters]
+        rng = np.random.default_rng(seed)
+        w = rng.uniform(-scale, scale, (len(self.chain.w), 4 * count))
+        with np.errstate(all="ignore"):
+            z = _rows(phi(*w, *values), w.shape[1])
+        good = np.all(np.isfinite(z), axis=0) & (np.abs(z[-1]) > 1e-9)
+        return w[:, good][:, :count]
+
+    def _verify_parametrisation(self):
+        top, parameters, residual, flow, phi, psi = self._checks()
+        values = [self.parameter_values[p] for p in parameters]
+        points = np.random.default_rng(0).uniform(-2.0, 2.0, (len(top), 8 * CHECK_POINTS))
+        with np.errstate(all="ignore"):
+            errors = np.abs(_rows(residual(*points, *values), points.shape[1]))
+            sizes = _rows(flow(*points, *values), points.shape[1])
+        finite = np.all(np.isfinite(errors), axis=0) & np.all(np.isfinite(sizes), axis=0)
+        if finite.sum() < CHECK_POINTS:
+            raise ParameterError("parametrisation", "Φ is not finite at enough random flat "
+                                 "states to check it; check its domain")
+        errors, sizes = errors[:, finite], sizes[:, finite]
+        relative = errors / (1.0 + sizes)
+        row, column = np.unravel_index(np.argmax(relative), relative.shape)
+        if relative[row, column] > CHECK_TOLERANCE:
+            raise ParameterError(
+                "parametrisation",
+                f"Φ is not a flat parametrisation of the dynamics: d/dt Φ({self.states[row]}) "
+                f"- f_{row + 1}(Φ) = {errors[row, column]:.3g} at a random flat state (it must "
+                f"be 0); check Φ of {self.states[row]} and of the inputs in f_{row + 1}")
+        w = self.random_flat_states(CHECK_POINTS)
+        if w.shape[1] < CHECK_POINTS // 2:
+            raise ParameterError("parametrisation", "Φ is singular or not finite at most random "
+                                 "flat states; check its domain and the parameter values")
+        with np.errstate(all="ignore"):
+            z = _rows(phi(*w, *values), w.shape[1])[:-1]
+            round_trip = _rows(psi(*z, *values), w.shape[1]) - w
+        worst = np.unravel_index(np.argmax(np.abs(round_trip)), round_trip.shape)
+        if not abs(round_trip[worst]) <= CHECK_TOLERANCE * (1 + abs(w[worst])):
+            raise ParameterError(
+                "parametrisation",
+                f"Ψ(Φ(w)) ≠ w: component {self.chain.w[worst[0]]} is off by "
+                f"{round_trip[worst]:.3g} at a random flat state; Φ must invert Ψ (the flat "
+                f"output and its derivatives along the dynamics)")
+        return None
+
+    # --- identity, copies -----------------------------------------------------------
+
+    def __repr__(self):
+        return f"<FlatModel {self.name}: z = {[s.name for s in self.chain.z]}, k = {self.chain.k}>"
+
+    @cached_property
+    def declaration_key(self):
+        """SHA-256 of the declaration (without parameter values) and flatnr's source."""
+        text = sp.srepr((sp.Symbol(self.name), self.states, self.inputs, self.dynamics,
+                         self.flat_output,
+                         tuple(sorted(self.parametrisation.items(), key=lambda i: i[0].name)),
+                         tuple(sorted(self.parameters, key=lambda s: s.name))))
+        return hashlib.sha256((text + cache.source_version()).encode()).hexdigest()
+
+    @property
+    def parameter_values(self):
+        """``{symbol: value}`` of the parameters."""
+        return {symbol: value for symbol, (value, _) in self.parameters.items()}
+
+    @property
+    def numeric_key(self):
+        """:attr:`declaration_key` with the parameter values: what generated code depends on."""
+        values = ",".join(f"{s.name}={v!r}" for s, v in sorted(self.parameter_values.items(),
+                                                               key=lambda i: i[0].name))
+        return f"{self.declaration_key}[{values}]"
+
+    def with_parameters(self, **values):
+        """A copy of the model with other parameter values, by symbol name (e.g. ``l=3.0``).
+
+        Raises
+        ------
+        ParameterError
+            For a name that is not a parameter, or a value that is not finite or contradicts
+            the parameter's sympy assumptions (the wheelbase ``l`` is positive).
+        """
+        names = {symbol.name: symbol for symbol in self.parameters}
+        unknown = sorted(set(values) - set(names))
+        if unknown:
+            raise ParameterError(unknown[0], f"not a parameter of the {self.name}; use "
+                                             f"{sorted(names) or 'none: it has no parameters'}")
+        parameters = dict(self.parameters)
+        for name, value in values.items():
+            parameters[names[name]] = (_parameter_value(names[name], value),
+                                       parameters[names[name]][1])
+        try:
+            return FlatModel(self.name, states=self.states, inputs=self.inputs,
+                             dynamics=self.dynamics, flat_output=self.flat_output,
+                             parametrisation=self.parametrisation, parameters=parameters)
+        except ParameterError as error:
+            changed = ", ".join(f"{name} = {value!r}" for name, value in values.items())
+            raise ParameterError(", ".join(values), f"with {changed}: {error}") from None
+
+    # --- what is derived -------------------------------------------------------------
+
+    @cached_property
+    def chain(self):
+        """The flat chain (§III): :class:`flatnr.chain.FlatChain`."""
+        return FlatChain(self)
+
+    @cached_property
+    def controllers(self):
+        """The NR controllers (§III, §IV): :class:`flatnr.controllers.Controllers`."""
+        return Controllers(self)
+
+    @cached_property
+    def numeric(self):
+        """Numeric functions at the parameter values: :class:`flatnr.numeric.NumericModel`."""
+        return NumericModel(self)
+
+    def flatsys(self):
+        """The extended model (state z, input u̇_d) as a ``control.flatsys.FlatSystem``.
+
+        ``forward(z, u̇_d)`` gives, per flat output, ``[y_i, …, y_i^(k+2)]``;
+        ``reverse(flag)`` gives ``(z, u̇_d)`` through Φ.
+        """
+        from control.flatsys import FlatSystem
+
+        chain, numeric = self.chain, self.numeric
+        top = flat_output_derivatives(chain.m, chain.k + 2)[-1]
+        flag = numeric.expression(sp.Matrix.vstack(*chain.flag), [*chain.z, *chain.controls])
+        state = numeric.expression(sp.Matrix([*chain.phi, *chain.u_d_dot_flat]),
+                                   [*chain.w, *top])
+        field = numeric.field()
+        n, m, depth = len(chain.z), chain.m, chain.k + 3
+
+        def forward(x, u, params=None):
+            values = flag(*x, *u).reshape(depth, m)
+            return [values[:, i] for i in range(m)]
+
+        def reverse(zflag, params=None):
+            values = np.array(zflag, dtype=float).T.reshape(-1)
+            result = state(*values)
+            return result[:n], result[n:]
+
+        def update(t, x, u, params=None):
+            return field(*x, *u)
+
+        return FlatSystem(forward, reverse, update, name=self.name,
+                          states=[c.name for c in chain.z],
+                          inputs=[c.name for c in chain.controls],
+                          outputs=[f"y[{i}]" for i in range(m)])
+
+
+def initial_keyword(component):
+    """The initial-value keyword of a component of z: its name without "_", then 0."""
+    return component.name.replace("_", "") + "0"

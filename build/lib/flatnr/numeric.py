@@ -1,0 +1,113 @@
+"""Numeric functions of a declared model, lambdified from its chain and controllers.
+
+Parameter values are substituted before lambdify; each function is generated once
+per model object. Scalar functions (math module) take and return plain floats and
+are the ones the compiled core is generated from; vector functions (numpy) take
+arrays of shape ``(len(arguments), …)`` column by column and return arrays of shape
+``(len(outputs), …)``.
+"""
+
+import numpy as np
+import sympy as sp
+
+from .symbols import T, alpha, reference_ahead
+
+
+def _lambdify(arguments, expressions, *, vector):
+    function = sp.lambdify(arguments, expressions, modules="numpy" if vector else "math",
+                           cse=True)
+    if not vector:
+        return function
+
+    def evaluate(*values):
+        shape = np.broadcast_shapes(*(np.shape(value) for value in values))
+        return np.array([np.broadcast_to(output, shape) for output in function(*values)],
+                        dtype=float)
+
+    return evaluate
+
+
+class NumericModel:
+    """The numeric functions of ``model`` (a :class:`flatnr.FlatModel`) at its parameter values.
+    """
+
+    def __init__(self, model):
+        self.model = model
+        self.chain = model.chain
+        self._functions = {}
+
+    def __repr__(self):
+        return f"<NumericModel of the {self.model.name}>"
+
+    def _function(self, key, arguments, expressions, *, vector):
+        if (key, vector) not in self._functions:
+            values = self.model.parameter_values
+            if isinstance(expressions, sp.MatrixBase | list | tuple):
+                expressions = tuple(sp.sympify(e).xreplace(values) for e in expressions)
+            else:
+                expressions = expressions.xreplace(values)
+            self._functions[key, vector] = _lambdify(arguments, expressions, vector=vector)
+        return self._functions[key, vector]
+
+    @property
+    def loop_arguments(self):
+        """The arguments of the closed loop: ``[*z, *r(t+T), alpha, T]``."""
+        return [*self.chain.z, *reference_ahead(self.chain.m), alpha, T]
+
+    def closed_loop_field(self, controller):
+        """ż = F(z, r(t+T)) of ``controller`` as a sympy Matrix (parameters not substituted)."""
+        controls = self.model.controllers[controller]
+        return self.chain.vector_field.xreplace(dict(zip(self.chain.controls, controls,
+                                                         strict=True)))
+
+    def closed_loop(self, controller):
+        """Scalar ż = F(z, r(t+T)): ``f(*z, *r_ahead, alpha, T) -> tuple`` (math module)."""
+        return self._function(("closed_loop", controller), self.loop_arguments,
+                              self.closed_loop_field(controller), vector=False)
+
+    def singular_product(self):
+        """Scalar product of the singular factors at z: it changes sign on the singular set."""
+        return self._function("singular", self.chain.z, sp.Mul(*self.chain.singular_factors),
+                              vector=False)
+
+    def controls(self, controller, z, r_ahead, alpha_value, T_value):
+        """u̇_d of ``controller`` at the columns of ``z`` (len(z), …) and ``r_ahead`` (m, …)."""
+        function = self._function(("controls", controller), self.loop_arguments,
+                                  self.model.controllers[controller], vector=True)
+        return function(*z, *r_ahead, alpha_value, T_value)
+
+    def inputs(self, z, controls):
+        """The model inputs u from z and u̇_d."""
+        chain = self.chain
+        expressions = [chain.recovered.get(u, u) for u in self.model.inputs]
+        return self._function("inputs", [*chain.z, *chain.controls], expressions,
+                              vector=True)(*z, *controls)
+
+    def psi(self, z):
+        """w = Ψ(z)."""
+        return self._function("psi", self.chain.z, self.chain.psi, vector=True)(*z)
+
+    def phi(self, w):
+        """z = Φ(w)."""
+        return self._function("phi", list(self.chain.w), self.chain.phi, vector=True)(*w)
+
+    def predictor(self, z, T_value):
+        """ŷ(t+T) = g(z)."""
+        return self._function("predictor", [*self.chain.z, T], self.chain.predictor,
+                              vector=True)(*z, T_value)
+
+    def extra_terms(self, z):
+        """∂u_d/∂ỹ · ỹ̇ at z."""
+        return self._function("extra_terms", self.chain.z, self.chain.extra_terms,
+                              vector=True)(*z)
+
+    def expression(self, expression, arguments):
+        """Any sympy ``expression`` of ``arguments`` (symbols), parameters substituted, as a
+        vector function of the arguments' values."""
+        key = ("expression", sp.srepr(expression), tuple(map(sp.srepr, arguments)))
+        return self._function(key, list(arguments), sp.Matrix(expression), vector=True)
+
+    def field(self):
+        """ż = F(z, u̇_d), vector function of ``(*z, *controls)``."""
+        return self._function("field", [*self.chain.z, *self.chain.controls],
+                              self.chain.vector_field, vector=True)
