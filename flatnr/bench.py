@@ -125,8 +125,8 @@ def _bicycle_loop(z, alpha, T, dt, wheelbase, samples, crossings):
     return 0
 
 
-def _handwritten(model_name, z0, alpha, T):
-    samples, crossings = np.empty((STEPS + 1, len(z0))), np.empty(STEPS, dtype=np.int64)
+def _handwritten(model_name, z0, alpha, T, steps=STEPS):
+    samples, crossings = np.empty((steps + 1, len(z0))), np.empty(steps, dtype=np.int64)
     samples[0] = z0
     if model_name == "unicycle":
         status = _unicycle_loop(z0, alpha, T, DT, samples, crossings)
@@ -180,27 +180,31 @@ def control_system(model, controller, alpha, T):
 
 # --- the measurements ---------------------------------------------------------------------
 
-def scenario(model_name, reference_name, repeats):
-    """The public call and three references on one §V scenario: seconds and ratios."""
+def scenario(model_name, reference_name, repeats, steps=STEPS):
+    """The public call and three references on one §V scenario: seconds and ratios.
+
+    With ``steps`` other than 100 000 the public call gets ``t_final = steps dt``.
+    """
     model, reference = paper.get_model(model_name), get_reference(reference_name)
     setting = paper.setting(model)
     alpha, T = setting.alpha, setting.T
     z0 = _initial_state(model, reference, {})
-    t = np.arange(STEPS + 1) * DT
+    t = np.arange(steps + 1) * DT
+    options = {} if steps == STEPS else {"t_final": steps * DT}
 
     def public():
-        return simulate_one(model_name, reference_name, alpha, T)
+        return simulate_one(model_name, reference_name, alpha, T, **options)
 
     r_ahead = kernels.reference_grid(reference, t + T)
     z_public = public().z
-    _handwritten(model_name, np.array(z0), alpha, T)
+    _handwritten(model_name, np.array(z0), alpha, T, steps)
     system = control_system(model, "flat", alpha, T)
     seconds = {}
     seconds["public"], _ = _median(public, 4 * repeats)
     seconds["handwritten"], z_hand = _median(
-        lambda: _handwritten(model_name, np.array(z0), alpha, T), 4 * repeats)
+        lambda: _handwritten(model_name, np.array(z0), alpha, T, steps), 4 * repeats)
     seconds["python"], python = _median(
-        lambda: kernels.python_euler(model, "flat", reference.position, z0, alpha, T, DT, STEPS),
+        lambda: kernels.python_euler(model, "flat", reference.position, z0, alpha, T, DT, steps),
         max(1, repeats // 2))
     seconds["python_control"], response = _median(
         lambda: control.input_output_response(system, t, r_ahead.T, X0=z0),
@@ -212,7 +216,7 @@ def scenario(model_name, reference_name, repeats):
               "python": seconds["python"] / seconds["public"],
               "handwritten": seconds["public"] / seconds["handwritten"]}
     return {"model": model_name, "reference": reference_name, "controller": "flat",
-            "steps": STEPS, "dt": DT, "alpha": alpha, "T": T, "seconds": seconds,
+            "steps": steps, "dt": DT, "alpha": alpha, "T": T, "seconds": seconds,
             "ratios": ratios,
             "met": {"python_control": ratios["python_control"] >= TARGETS["python_control"],
                     "python": ratios["python"] >= TARGETS["python"],
@@ -314,11 +318,12 @@ def per_step(model_name, controller, repeats):
     return seconds / STEPS * 1e6 if status == 0 else math.nan
 
 
-def run(repeats=5, batch_repeats=3, *, quick=False):
-    """All measurements, as a JSON-ready dict (``quick``: the public-call rows only)."""
+def run(repeats=5, batch_repeats=3, *, steps=STEPS, quick=False):
+    """All measurements, as a JSON-ready dict (``quick``: the scenario rows only, with
+    ``steps`` Euler steps each)."""
     models = sorted({name for name, _ in SCENARIOS})
     results = {"machine": machine(), "targets": TARGETS,
-               "scenarios": [scenario(name, reference, repeats)
+               "scenarios": [scenario(name, reference, repeats, steps)
                              for name, reference in SCENARIOS]}
     if quick:
         return results

@@ -260,6 +260,12 @@ class FlatModel:
         good = np.all(np.isfinite(z), axis=0) & (np.abs(z[-1]) > 1e-9)
         return w[:, good][:, :count]
 
+    def random_states(self, count, *, seed=0, scale=2.0):
+        """``count`` random closed-loop states z = Φ(w) (columns, shape (len(z), ≤ count)) at
+        the flat states of :meth:`random_flat_states`: inside Φ's branch, off the singular
+        set. The columns can be passed on to ``model.numeric`` functions."""
+        return self.numeric.phi(self.random_flat_states(count, seed=seed, scale=scale))
+
     def _verify_parametrisation(self):
         top, parameters, residual, flow, phi, psi = self._checks()
         values = [self.parameter_values[p] for p in parameters]
