@@ -8,7 +8,9 @@ Each is u̇_d in z, r(t+T) (the symbols of :func:`flatnr.symbols.reference_ahead
 * "direct+extra": "direct" plus ∂u_d/∂ỹ·ỹ̇ (§III-C), written that way, not through Φ:
   §III-C's claim is that it equals "flat";
 * "modified": ν̇ = (∂g/∂ν)^{-1}(α e - ∂g/∂ỹ ỹ̇) mapped through Φ (§III-B);
-* "paper": the model's printed closed form (§IV), from :mod:`flatnr.paper`.
+* "paper": the model's printed closed form (§IV), from :mod:`flatnr.paper`;
+
+and any law a model is given by :meth:`flatnr.FlatModel.with_controller`.
 """
 
 import sympy as sp
@@ -19,14 +21,6 @@ from .symbols import T, alpha, reference_ahead
 
 CONTROLLERS = ("flat", "direct", "direct+extra", "modified", "paper")
 """Controller names; "paper" stays last (only the paper's models have a printed form)."""
-
-
-def check_name(name):
-    """``name`` if it is a controller name, else ParameterError naming ``controller``."""
-    if name not in CONTROLLERS:
-        raise ParameterError("controller", f"unknown controller {name!r}; use one of "
-                                           f"{', '.join(CONTROLLERS)}")
-    return name
 
 
 class Controllers:
@@ -40,9 +34,24 @@ class Controllers:
     def __repr__(self):
         return f"<Controllers of the {self.model.name}>"
 
+    @property
+    def names(self):
+        """The controller names of this model: :data:`CONTROLLERS`, then its own laws."""
+        return CONTROLLERS + tuple(self.model.own_controllers)
+
+    def check(self, name):
+        """``name`` if it is a controller of this model, else ParameterError naming
+        ``controller``."""
+        if not isinstance(name, str) or name not in self.names:
+            raise ParameterError("controller", f"unknown controller {name!r}; use one of "
+                                               f"{', '.join(self.names)}")
+        return name
+
     def __getitem__(self, name):
         """u̇_d of the controller ``name`` (a sympy Matrix)."""
-        check_name(name)
+        self.check(name)
+        if name in self.model.own_controllers:
+            return self.model.own_controllers[name]
         if name == "paper":
             from .paper import printed_controls
 

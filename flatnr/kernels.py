@@ -201,9 +201,9 @@ def fused_source(model, controller, reference):
 
 
 def _controller_key(model, controller):
-    if controller != "paper":
+    if controller in ("flat", "direct", "direct+extra", "modified"):
         return controller
-    return f"paper:{sp.srepr(model.controllers['paper'])}"
+    return f"{controller}:{sp.srepr(model.controllers[controller])}"
 
 
 def kernel(model, controller):

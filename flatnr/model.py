@@ -138,6 +138,7 @@ class FlatModel:
         self._check_symbols()
         self._check_chain()
         self._check_flatness()
+        self.own_controllers = {}
 
     # --- the checks of the declaration ---------------------------------------------
 
@@ -347,12 +348,57 @@ class FlatModel:
             parameters[names[name]] = (_parameter_value(names[name], value),
                                        parameters[names[name]][1])
         try:
-            return FlatModel(self.name, states=self.states, inputs=self.inputs,
+            copy = FlatModel(self.name, states=self.states, inputs=self.inputs,
                              dynamics=self.dynamics, flat_output=self.flat_output,
                              parametrisation=self.parametrisation, parameters=parameters)
+            copy.own_controllers = dict(self.own_controllers)
+            return copy
         except ParameterError as error:
             changed = ", ".join(f"{name} = {value!r}" for name, value in values.items())
             raise ParameterError(", ".join(values), f"with {changed}: {error}") from None
+
+    def with_controller(self, name, controls):
+        """A copy of the model with one more controller, ``name``: a given law u̇_d.
+
+        Parameters
+        ----------
+        name : str
+            Its name (not one of :data:`flatnr.controllers.CONTROLLERS`).
+        controls : sympy Matrix, shape (m, 1)
+            u̇_d in the order of ``model.chain.controls``, an expression of z, the
+            reference ahead r_i = r_i(t+T) (:func:`flatnr.symbols.reference_ahead`),
+            ``alpha``, ``T`` and the parameters.
+
+        Raises
+        ------
+        ParameterError
+            For a taken name, a wrong shape or a symbol the loop does not have.
+        """
+        from .controllers import CONTROLLERS
+        from .symbols import reference_ahead
+
+        if not isinstance(name, str) or not name or name in CONTROLLERS:
+            raise ParameterError("name", f"give a new controller name, not one of "
+                                         f"{', '.join(CONTROLLERS)}; got {name!r}")
+        try:
+            controls = sp.Matrix(controls)
+        except (TypeError, ValueError, sp.SympifyError):
+            raise ParameterError("controls", f"give a sympy Matrix, got {controls!r}") from None
+        if controls.shape != (self.chain.m, 1):
+            raise ParameterError("controls", f"give {self.chain.m} expressions (u̇_d = "
+                                             f"{self.chain.controls}), got shape "
+                                             f"{controls.shape}")
+        allowed = (set(self.chain.z) | set(reference_ahead(self.chain.m)) | {alpha, T}
+                   | set(self.parameters))
+        extra = controls.free_symbols - allowed
+        if extra:
+            raise ParameterError("controls", f"the symbols {sorted(map(str, extra))} are not "
+                                             f"in z, r_i, alpha, T or the parameters")
+        copy = FlatModel(self.name, states=self.states, inputs=self.inputs,
+                         dynamics=self.dynamics, flat_output=self.flat_output,
+                         parametrisation=self.parametrisation, parameters=self.parameters)
+        copy.own_controllers = dict(self.own_controllers, **{name: controls})
+        return copy
 
     # --- what is derived -------------------------------------------------------------
 

@@ -14,7 +14,6 @@ from functools import cached_property
 import numpy as np
 
 from . import kernels, paper
-from .controllers import check_name
 from .errors import ParameterError, TrajectoryError, require_number
 from .model import FlatModel, initial_keyword
 from .references import Reference, get_reference
@@ -268,7 +267,7 @@ def arguments(model, reference, alpha, T, dt, t_final, controller):
     if dt >= min(T):
         raise ParameterError("dt", f"dt = {dt} must be smaller than the prediction horizon "
                                    f"T = {min(T)}; reduce dt")
-    check_name(controller)
+    model.controllers.check(controller)
     if controller == "paper":
         paper.printed_controls(model)
     if reference.m != model.chain.m:
@@ -368,7 +367,8 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
     t_final : float
         The horizon of the run [s], >= dt.
     controller : str
-        One of :data:`flatnr.controllers.CONTROLLERS`.
+        One of :data:`flatnr.controllers.CONTROLLERS`, or a law the model was given by
+        :meth:`FlatModel.with_controller`.
     method : str
         "euler" (the paper's forward Euler, compiled) or "accurate" (DOP853, rtol 1e-11).
     **initial : float
