@@ -1,16 +1,18 @@
-"""What notebooks 05 (convergence), 06 (equivalence) and 09 (errata) claim, pinned at
-the library level.
+"""What notebooks 05 (convergence), 06 (equivalence) and 09 (errata and remarks) claim,
+pinned at the library level.
 
 Expected values come from the paper's formulas typed in here, from the theory
 (the rate -2α, the Euler factor (1 - α dt)²) or from independent numerics
 (quadrature of the frozen-input flow), never from the code under test.
 """
 
+import functools
 import math
 
 import numpy as np
 import pytest
 import scipy.integrate
+import scipy.linalg
 import sympy as sp
 from numpy.testing import assert_allclose
 
@@ -110,7 +112,60 @@ def test_modified_chain_spectrum(k):
     assert sp.simplify(charpoly - (s + alpha) * p_0) == 0
 
 
-# --- §IV: the printed closed forms -----------------------------------------------------
+# --- §II-A, §III-A: the linear predictor and the trivial chain --------------------------
+
+def test_linear_predictor_is_the_frozen_input_flow_and_printed_is_not():
+    """ŷ(t+T) = C e^{AT} x + C ∫_0^T e^{Aτ}dτ B u is the frozen-input flow (solve_ivp);
+    the printed C e^{AT} x + C A^{-1} ∫_0^T e^{A(T-τ)}dτ B u is not."""
+    A = np.array([[0.0, 1.0], [-1.0, -0.2]])
+    B, C = np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]])
+    horizon, x, u = 0.5, np.array([0.7, -1.3]), np.array([2.0])
+    flow = scipy.integrate.solve_ivp(lambda t, z: A @ z + B @ u, (0, horizon), x,
+                                     rtol=1e-12, atol=1e-12).y[:, -1]
+    nr = flatnr.LinearNR(A, B, C, 10.0, horizon)
+    assert_allclose(nr.predict(x, u), C @ flow, rtol=0, atol=1e-9)
+    shifted = scipy.integrate.quad_vec(lambda t: scipy.linalg.expm(A * (horizon - t)), 0,
+                                       horizon, epsabs=1e-13)[0]
+    printed = C @ scipy.linalg.expm(A * horizon) @ x + C @ np.linalg.inv(A) @ shifted @ B @ u
+    assert abs(printed - C @ flow).max() > 1e-2
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_trivial_chain_output_is_not_b_transpose(k):
+    """B selects the last block, C the first: B = Cᵀ only for k = 0 (§III-A prints B = Cᵀ).
+
+    With the library's C the gain C ∫_0^T e^{Aτ}dτ B is the Appendix's T^{k+1}/(k+1)! I;
+    with C := Bᵀ it would be T I."""
+    A, B, C = flatnr.trivial_system(2, k)
+    assert np.array_equal(B.T, C) == (k == 0)
+    integral = flatnr.predictor_matrices(sp.Matrix(A), sp.Matrix(B), T)[1]
+    appendix = T ** (k + 1) / math.factorial(k + 1) * sp.eye(2)
+    assert sp.simplify(sp.Matrix(C) * integral - appendix) == sp.zeros(2, 2)
+    assert sp.simplify(sp.Matrix(B).T * integral - T * sp.eye(2)) == sp.zeros(2, 2)
+
+
+# --- §IV: the first line of ν̇ and the printed closed forms -----------------------------
+
+@pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
+def test_flat_law_is_nr_on_the_flat_output(model):
+    """Under "flat", y^(k+2) along the declared dynamics is α (k+1)!/T^{k+1} (r(t+T) - ŷ):
+    the α that the first line of §IV's ν̇ displays omits (Appendix gain typed in)."""
+    law = model.controller("flat")
+    rate = model.flag[model.k + 2].xreplace(dict(zip(model.controls, law, strict=True)))
+    nr = alpha * math.factorial(model.k + 1) / T ** (model.k + 1) * (reference_ahead(2)
+                                                                      - model.predictor)
+    z, rho = random_z(model), RNG.uniform(-10, 10, (2, SAMPLES))
+    assert_allclose(at(rate, model, z, rho), at(nr, model, z, rho), rtol=1e-9, atol=1e-9)
+    assert np.abs(at(rate - nr / alpha, model, z, rho)).max() > 1e-3     # the α-free line
+
+
+def test_bicycle_law_at_alpha_one_diverges():
+    """The first line of §IV-B's ν̇ alone is the law at α = 1: αT = 0.8 < 1, the chain's
+    threshold, and the bicycle diverges on the sine, where α = 30 tracks."""
+    summary = flatnr.simulate_batch("bicycle", "sine", alpha=[30.0, 1.0], T=0.8, t_final=30.0,
+                                    after=20.0)
+    assert summary.diverged.tolist() == [False, True]
+    assert summary.max_error[0] < 0.01
 
 def _ccw(angle):
     return sp.Matrix([[sp.cos(angle), -sp.sin(angle)], [sp.sin(angle), sp.cos(angle)]])
@@ -157,6 +212,57 @@ def test_bicycle_corrected_formula_is_flat_and_printed_is_not():
     assert np.all(np.abs(at(printed, bicycle.model, z, rho) - flat).max(axis=0) > 1e-3)
     paper = at(bicycle.paper_controls(), bicycle.model, z, rho)[::-1]
     assert_allclose(paper, at(printed, bicycle.model, z, rho), rtol=1e-9, atol=1e-9)
+
+
+def test_unicycle_errata_reading_is_flat():
+    """§IV-A's formula with R counterclockwise and e = r(t+T) - p(t) is exactly "flat"."""
+    reading = unicycle.paper_controls(clockwise=False, error="position")
+    assert sp.simplify(reading - unicycle.model.controller("flat")) == sp.zeros(2, 1)
+    assert unicycle.CORRECTIONS == {"clockwise": False, "error": "position"}
+
+
+def test_bicycle_errata_reading_misses_flat_by_bracket_and_extra():
+    """Eq. (dynbicycleNRflat) with R counterclockwise and e = r(t+T) - p(t), bracket and extra
+    as printed, differs from "flat" by the two printed errors only (typed in):
+    -2α/T² (1 - T²/2) sin δ cos δ in ω_δ and (1/l - 1/l²) v³ tan²δ in ȧ."""
+    delta, v, wb = bicycle.delta, bicycle.v, bicycle.l
+    reading = bicycle.paper_controls(clockwise=False, error="position")
+    expected = sp.Matrix([-2 * alpha / T**2 * (1 - T**2 / 2) * sp.sin(delta) * sp.cos(delta),
+                          (1 / wb - 1 / wb**2) * v**3 * sp.tan(delta) ** 2])   # [ω_δ, ȧ]
+    z, rho = random_z(bicycle.model), RNG.uniform(-10, 10, (2, SAMPLES))
+    difference = at(reading - bicycle.model.controller("flat"), bicycle.model, z, rho)
+    assert_allclose(difference, at(expected, bicycle.model, z, rho), rtol=1e-9, atol=1e-9)
+    assert np.abs(at(expected, bicycle.model, z, rho)).max() > 1e-3
+
+
+@pytest.fixture(scope="module")
+def bicycle_errata_reading():
+    """The bicycle whose "paper" controller is eq. (dynbicycleNRflat) with R counterclockwise
+    and e = r(t+T) - p(t)."""
+    model = bicycle.model
+    return flatnr.FlatModel(
+        model.name, states=model.states, inputs=model.inputs, dynamics=model.dynamics,
+        flat_output=model.flat_output, parametrisation=model.parametrisation,
+        parameters=model.parameters, initial=model.initial, paper_alpha=model.paper_alpha,
+        paper_T=model.paper_T,
+        paper_controls=functools.partial(bicycle.paper_controls, clockwise=False,
+                                         error="position"))
+
+
+@pytest.mark.parametrize("reference, bound", [("sine", 0.2), ("spiral", 2.0)])
+def test_bicycle_errata_reading_converges(bicycle_errata_reading, reference, bound):
+    """Under the errata's reading the printed bicycle law converges (Euler, the paper's
+    gains and starts), although the literal one diverges; "flat" is ten times closer."""
+    model, reading = bicycle.model, bicycle_errata_reading
+    runs = {name: flatnr.simulate_batch(law, reference, alpha=model.paper_alpha,
+                                        T=model.paper_T, controller=controller,
+                                        t_final=40.0, after=20.0)
+            for name, law, controller in (("literal", model, "paper"),
+                                          ("reading", reading, "paper"),
+                                          ("flat", model, "flat"))}
+    assert runs["literal"].diverged[0]
+    assert not runs["reading"].diverged[0] and runs["reading"].max_error[0] < bound
+    assert runs["reading"].max_error[0] > 10 * runs["flat"].max_error[0]
 
 
 def test_printed_forms_fail_in_closed_loop():
