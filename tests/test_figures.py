@@ -21,11 +21,36 @@ from flatnr import ParameterError, figures, plotting  # noqa: E402
 FAST = 3.0
 """The shortened horizon [s] of the fast mode (the paper's is 100 s)."""
 
-PAPER_LABELS = [
-    "unicycle_trajectory", "unicycle_sine_wave_inputs", "unicycle_spiral_inputs",
-    "bicycle_trajectory", "bicycle_sine_wave_inputs", "bicycle_spiral_inputs",
-    "bicycle_sine_wave_extra", "bicycle_spiral_extra",
-]
+PAPER_CAPTIONS = {
+    "unicycle_trajectory":
+        "Kinematic unicycle simulated to follow two reference trajectories (sine wave on the "
+        "left and spiral on the right). The reference trajectories are plotted in red, while "
+        "the unicycle trajectory is in blue (overlapping with red). Arrows show the heading "
+        "of the unicycle at 1 second time intervals.",
+    "unicycle_sine_wave_inputs":
+        "Control inputs to the unicycle computed using the proposed controller to track a "
+        "sine wave reference trajectory.",
+    "unicycle_spiral_inputs":
+        "Control inputs to the unicycle computed using the proposed controller to track a "
+        "spiral reference trajectory.",
+    "bicycle_trajectory":
+        "Dynamic bicycle simulated to follow two reference trajectories (sine wave on the "
+        "left and spiral on the right). The reference trajectories are plotted in red, while "
+        "the trajectory of the rear axle of the bicycle are in blue. Arrows show the heading "
+        "of the bicycle at 1 second time intervals.",
+    "bicycle_sine_wave_inputs":
+        "Control inputs to the bicycle computed using the proposed controller to track a "
+        "sine wave reference trajectory.",
+    "bicycle_spiral_inputs":
+        "Control inputs to the bicycle computed using the proposed controller to track a "
+        "spiral reference trajectory.",
+    "bicycle_sine_wave_extra":
+        "Velocity and heading of bicycle while tracking the sine wave reference trajectory.",
+    "bicycle_spiral_extra":
+        "Velocity and heading of bicycle while tracking the spiral reference trajectory.",
+}
+"""The §V figures: \\label{fig:...} and \\caption{...} of the paper's source, in its order."""
+PAPER_LABELS = list(PAPER_CAPTIONS)
 
 
 @pytest.fixture(scope="module")
@@ -47,31 +72,34 @@ def _line(ax, label):
 
 def test_registry_follows_the_paper():
     assert [f.name for f in figures.FIGURES] == PAPER_LABELS
-    assert len({f.label for f in figures.FIGURES}) == len(figures.FIGURES)
+    assert [f.label for f in figures.FIGURES] == ["fig-" + name.replace("_", "-")
+                                                  for name in PAPER_LABELS]
     for paper_figure in figures.FIGURES:
-        assert paper_figure.caption.endswith(".") and len(paper_figure.caption) > 40
-        assert all(name in figures.SCENARIOS for name in paper_figure.scenarios)
+        assert paper_figure.caption == PAPER_CAPTIONS[paper_figure.name]     # verbatim
         assert figures.get_figure(paper_figure.name) is paper_figure
-    for name in ("unicycle_trajectory", "bicycle_trajectory"):
-        caption = figures.get_figure(name).caption
-        assert "red" in caption and "blue" in caption and "1 second" in caption
+    # the runs each figure draws: both references for a trajectory figure, else the one named
+    for name in PAPER_LABELS:
+        model = name.split("_")[0]
+        expected = ((f"{model}-sine", f"{model}-spiral") if name.endswith("trajectory")
+                    else (f"{model}-{'sine' if '_sine_' in name else 'spiral'}",))
+        assert figures.get_figure(name).scenarios == expected
     assert [f.name for f in figures.figures_of("bicycle")] == PAPER_LABELS[3:]
+    assert [f.name for f in figures.figures_of("unicycle")] == PAPER_LABELS[:3]
 
 
 def test_scenarios_have_the_paper_parameters():
+    """§V: α, T, dt, 100 s, θ0 = π/2 and the starts; v0 = 1, δ0 = a0 = 0 are our choices."""
     expected = {"unicycle": (100.0, 0.02), "bicycle": (30.0, 0.8)}
+    ours = {"unicycle": {"v0": 1.0}, "bicycle": {"v0": 1.0, "delta0": 0.0, "a0": 0.0}}
     assert set(figures.SCENARIOS) == {"unicycle-sine", "unicycle-spiral", "bicycle-sine",
                                       "bicycle-spiral"}
     for scenario in figures.SCENARIOS.values():
         assert (scenario.alpha, scenario.T) == expected[scenario.model]
         assert (scenario.dt, scenario.t_final, scenario.controller) == (1e-3, 100.0, "flat")
-        initial = scenario.initial()
-        assert initial["theta0"] == pytest.approx(math.pi / 2)
-        assert (initial["px0"], initial["py0"]) == ((12.0, -4.0) if scenario.reference == "sine"
-                                                    else (-12.0, -13.0))
-        for key, value in figures.OUR_CHOICES.items():
-            if key in initial:
-                assert initial[key] == value
+        start = (12.0, -4.0) if scenario.reference == "sine" else (-12.0, -13.0)
+        assert scenario.initial() == pytest.approx(
+            {"px0": start[0], "py0": start[1], "theta0": math.pi / 2} | ours[scenario.model])
+    assert figures.OUR_CHOICES == ours["bicycle"]
 
 
 def test_scenario_runs_use_the_scenario(runs):
@@ -125,12 +153,18 @@ def test_input_figures_plot_the_inputs(runs):
         fig = figures.get_figure(name).make(runs)
         run = runs[scenario]
         axes = np.array(fig.axes).reshape(2, 2)
+        # the left column's title states the seconds it shows: "first 1 s (symlog)"
+        shown = float(axes[0, 0].get_title().split()[1])
+        early_times = run.t[run.t <= shown]
+        assert len(early_times) > 1
         for row, input_name in zip(axes, inputs, strict=True):
             assert row[0].get_ylabel() == plotting.LABELS[input_name]
             (whole,) = row[1].lines
+            assert np.array_equal(whole.get_xdata(), run.t)
             assert np.array_equal(whole.get_ydata(), run.input(input_name))
             (early,) = row[0].lines
-            assert early.get_xdata()[-1] <= figures.TRANSIENTS[run.model.name]
+            assert np.array_equal(early.get_xdata(), early_times)
+            assert np.array_equal(early.get_ydata(), run.input(input_name)[:len(early_times)])
 
 
 def test_extra_figures_plot_velocity_and_heading(runs):
@@ -146,8 +180,11 @@ def test_tracking_error_helper(runs):
     run = runs["unicycle-sine"]
     line = plotting.plot_tracking_error(ax, run)
     assert ax.get_yscale() == "log" and ax.get_xscale() == "log"
+    assert np.array_equal(line.get_xdata(), run.t[1:])          # t = 0 has no place on a log axis
     assert np.array_equal(line.get_ydata(), run.error[1:])
-    assert line.get_label() == plotting.METHOD_STYLE["euler"]["label"]
+    assert "Euler" in line.get_label()                           # the run's method, named
+    relabelled = plotting.plot_tracking_error(ax, run, label="mine")
+    assert relabelled.get_label() == "mine"
 
 
 def test_write_all_writes_every_figure(tmp_path, runs):
@@ -176,12 +213,20 @@ def test_write_all_simulates_when_not_given_runs(tmp_path):
     assert events[0][2] == "simulated unicycle-sine" and events[-1][0] == events[-1][1]
 
 
-def test_errors_name_the_parameter(runs, tmp_path):
-    with pytest.raises(ParameterError, match="figure"):
-        figures.get_figure("unicycle_sine")
-    with pytest.raises(ParameterError, match="runs"):
-        figures.get_figure("bicycle_trajectory").make({"bicycle-sine": runs["bicycle-sine"]})
-    with pytest.raises(ParameterError, match="formats"):
-        figures.write_all(tmp_path, formats=("../png",), runs=runs)
-    with pytest.raises(ParameterError, match="names"):
-        figures.simulate_scenarios(["car-sine"])
+@pytest.mark.parametrize("call, parameter, mentioned", [
+    (lambda runs, path: figures.get_figure("unicycle_sine"), "figure", "unicycle_sine"),
+    (lambda runs, path: figures.get_figure("bicycle_trajectory").make(
+        {"bicycle-sine": runs["bicycle-sine"]}), "runs", "bicycle-spiral"),
+    (lambda runs, path: figures.write_all(path, formats=("../png",), runs=runs), "formats",
+     "../png"),
+    (lambda runs, path: figures.write_all(path, formats=(), runs=runs), "formats", "()"),
+    (lambda runs, path: figures.write_all(path, t_final=-1.0, runs=runs), "t_final", "-1.0"),
+    (lambda runs, path: figures.simulate_scenarios(["car-sine"]), "names", "car-sine"),
+])
+def test_errors_name_the_parameter(runs, tmp_path, call, parameter, mentioned):
+    """ParameterError with .parameter set; the message repeats the bad value."""
+    with pytest.raises(ParameterError) as caught:
+        call(runs, tmp_path)
+    assert caught.value.parameter == parameter
+    assert str(caught.value).startswith(f"{parameter}: ") and mentioned in str(caught.value)
+    assert list(tmp_path.iterdir()) == []                       # nothing written on an error

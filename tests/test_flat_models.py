@@ -29,6 +29,12 @@ def random_z(model, count=SAMPLES):
     return np.array([values[c.name] for c in model.z])
 
 
+def unicycle_psi(z):
+    """Ψ of the unicycle by hand (§IV-A): y = p, ẏ = v[cos θ, sin θ]."""
+    p_x, p_y, theta, v = z
+    return np.array([p_x, p_y, v * np.cos(theta), v * np.sin(theta)])
+
+
 def bicycle_psi(z):
     """Ψ of the bicycle by hand (§IV-B): y, ẏ = v[cos θ, sin θ], ÿ as printed."""
     p_x, p_y, theta, v, delta, a = z
@@ -36,6 +42,37 @@ def bicycle_psi(z):
         p_x, p_y, v * np.cos(theta), v * np.sin(theta),
         a * np.cos(theta) - v**2 / L * np.sin(theta) * np.tan(delta),
         a * np.sin(theta) + v**2 / L * np.cos(theta) * np.tan(delta)])
+
+
+PSI_BY_HAND = {"unicycle": unicycle_psi, "bicycle": bicycle_psi}
+
+
+def predictor_by_hand(model, z, T):
+    """ŷ(t+T) = Σ_{i<=k+1} T^i/i! y^(i) from the hand-written Ψ (§IV-A, §IV-B)."""
+    w = PSI_BY_HAND[model.name](z)
+    return sum(T**i / math.factorial(i) * w[2 * i:2 * i + 2] for i in range(model.k + 2))
+
+
+def printed_predictor(name):
+    """The predictors printed in §IV-A and at the end of §IV-B, typed in (sympy)."""
+    T = flatnr.T
+    if name == "unicycle":
+        c, s = sp.cos(unicycle.theta), sp.sin(unicycle.theta)
+        return sp.Matrix([unicycle.p_x + T * unicycle.v * c, unicycle.p_y + T * unicycle.v * s])
+    p_x, p_y, theta, v, delta, a, wheelbase = (bicycle.p_x, bicycle.p_y, bicycle.theta,
+                                               bicycle.v, bicycle.delta, bicycle.a, bicycle.l)
+    c, s, turn = sp.cos(theta), sp.sin(theta), v**2 / wheelbase * sp.tan(delta)
+    return sp.Matrix([p_x + T * v * c + T**2 / 2 * (a * c - turn * s),
+                      p_y + T * v * s + T**2 / 2 * (a * s + turn * c)])
+
+
+def extra_terms_by_hand(name):
+    """∂u_d/∂ỹ · ỹ̇ (§III-C): zero for the unicycle, the bicycle's closed form below."""
+    if name == "unicycle":
+        return sp.zeros(2, 1)
+    v, a, delta, wheelbase = bicycle.v, bicycle.a, bicycle.delta, bicycle.l
+    return sp.Matrix([-3 * a / v * sp.sin(delta) * sp.cos(delta),
+                      v**3 * sp.tan(delta) ** 2 / wheelbase**2])
 
 
 def bicycle_u_d(w):
@@ -74,9 +111,22 @@ def test_chain_extension_and_partition(model, z, x_d, u_d, controls, inputs, k):
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
 def test_symbolic_round_trip_and_flatness(model):
-    """Ψ∘Φ = id and d/dt Φ(x) = f(Φ(x), Φ(u)) simplify to zero (§II-B)."""
+    """Ψ∘Φ = id and d/dt Φ(x) = f(Φ(x), Φ(u)) simplify to zero (§II-B).
+
+    Both residuals are also formed here from the declaration (Φ, f) and the derived Ψ,
+    so a residual method that returned zeros would not pass.
+    """
     assert model.round_trip_residual().is_zero_matrix
     assert model.parametrisation_residual().is_zero_matrix
+    phi = {c: model.parametrisation[c] for c in model.z}
+    assert sp.simplify(model.psi.xreplace(phi) - model.w).is_zero_matrix
+    chain = flat_output_derivatives(model.m, model.k + 2)
+    moves = [(chain[j][i], chain[j + 1][i]) for j in range(model.k + 2) for i in range(model.m)]
+    for state, rate in zip(model.states, model.dynamics, strict=True):
+        along_chain = sum(sp.diff(model.parametrisation[state], y) * dy for y, dy in moves)
+        substituted = rate.xreplace({c: model.parametrisation[c]
+                                     for c in model.states + model.inputs})
+        assert sp.simplify(along_chain - substituted) == 0, state
 
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
@@ -88,10 +138,12 @@ def test_numeric_round_trips(model):
     assert_allclose(model.evaluate_psi(model.evaluate_phi(w)), w, rtol=1e-10, atol=1e-10)
 
 
-def test_bicycle_psi_matches_the_printed_derivatives():
-    """Ψ from Lie derivatives equals §IV-B's p̈ = [a cos θ - v²/l sin θ tan δ, …]."""
-    z = random_z(bicycle.model)
-    assert_allclose(bicycle.model.evaluate_psi(z), bicycle_psi(z), rtol=1e-12)
+@pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
+def test_psi_matches_the_printed_derivatives(model):
+    """Ψ from Lie derivatives equals §IV's ṗ = v[cos θ, sin θ] and (bicycle)
+    p̈ = [a cos θ - v²/l sin θ tan δ, …]."""
+    z = random_z(model)
+    assert_allclose(model.evaluate_psi(z), PSI_BY_HAND[model.name](z), rtol=1e-12)
 
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
@@ -118,10 +170,17 @@ def test_unicycle_flatsys_forward_is_the_chain():
     assert_allclose(np.array(flag), expected, rtol=1e-14)
 
 
-def test_predictor_equals_the_printed_predictors():
-    """g(z) = Σ T^i/i! y^(i)(z) is the paper's ŷ(t+T) for both models (sympy identities)."""
-    assert sp.simplify(unicycle.model.predictor - unicycle.paper_predictor()).is_zero_matrix
-    assert sp.simplify(bicycle.model.predictor - bicycle.paper_predictor()).is_zero_matrix
+@pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
+def test_predictor_equals_the_printed_predictors(model):
+    """g(z) = Σ T^i/i! y^(i)(z) is the paper's ŷ(t+T), typed in here (sympy identity);
+    the library's transcription (paper_predictor) is the same, and so is the numeric g."""
+    printed = printed_predictor(model.name)
+    assert sp.simplify(model.predictor - printed).is_zero_matrix
+    module = unicycle if model is unicycle.model else bicycle
+    assert sp.simplify(module.paper_predictor() - printed).is_zero_matrix
+    z = random_z(model)
+    assert_allclose(model.evaluate_predictor(z, 0.7), predictor_by_hand(model, z, 0.7),
+                    rtol=1e-12, atol=1e-12)
 
 
 def test_singular_sets():
@@ -165,9 +224,7 @@ def test_bicycle_flat_minus_direct_is_the_chain_rule_term():
 
 def test_bicycle_chain_rule_term_closed_form():
     """∂u_d/∂ỹ · ỹ̇ = [-3 (a/v) sin δ cos δ, v³ tan²δ / l²] (rows [ω_δ, ȧ])."""
-    v, a, delta, wheelbase = bicycle.v, bicycle.a, bicycle.delta, bicycle.l
-    expected = sp.Matrix([-3 * a / v * sp.sin(delta) * sp.cos(delta),
-                          v**3 * sp.tan(delta) ** 2 / wheelbase**2])
+    expected = extra_terms_by_hand("bicycle")
     assert sp.simplify(bicycle.model.extra_terms - expected).is_zero_matrix
 
 
@@ -175,15 +232,18 @@ def test_bicycle_chain_rule_term_closed_form():
 def test_direct_plus_extra_is_flat(model):
     """§III-C: "direct+extra" = α (∂g/∂u_d)^{-1} e + ∂u_d/∂ỹ·ỹ̇ equals "flat" symbolically.
 
-    The expected form is rebuilt here from the Jacobian of the predictor, not read
-    from the controller table.
+    The expected form is built here from the printed predictor and the hand-derived
+    extra terms, not from the model's predictor, Jacobian or extra_terms.
     """
     controller = model.controller("direct+extra")
-    error = reference_ahead(model.m) - model.predictor
-    by_hand = flatnr.alpha * model.predictor.jacobian(model.u_d).inv() * error + model.extra_terms
-    assert sp.simplify(controller - by_hand).is_zero_matrix
-    assert sp.simplify(controller - model.controller("flat")).is_zero_matrix
+    printed = printed_predictor(model.name)
+    error = reference_ahead(model.m) - printed
+    by_hand = (flatnr.alpha * printed.jacobian(model.u_d).inv() * error
+               + extra_terms_by_hand(model.name))
     z, rho = random_z(model), RNG.uniform(-10, 10, (2, SAMPLES))
+    assert_allclose(numeric(controller, model, z, rho), numeric(by_hand, model, z, rho),
+                    rtol=1e-9, atol=1e-9)
+    assert sp.simplify(controller - model.controller("flat")).is_zero_matrix
     assert_allclose(model.evaluate_controls("direct+extra", z, rho, 3.0, 0.5),
                     model.evaluate_controls("flat", z, rho, 3.0, 0.5), rtol=1e-9, atol=1e-9)
 
@@ -195,18 +255,27 @@ def test_controllers_act_as_designed(model):
     rho = RNG.uniform(-10, 10, (2, SAMPLES))
     alpha, T = 3.0, 0.5
     system = model.flatsys()
-    error = rho - model.evaluate_predictor(z, T)
+    error = rho - predictor_by_hand(model, z, T)
     gain = math.factorial(model.k + 1) / T ** (model.k + 1)
-    drift = sum(T**i / math.factorial(i) * model.evaluate_psi(z)[2 * (i + 1):2 * (i + 2)]
-                for i in range(model.k + 1))
+    w = PSI_BY_HAND[model.name](z)
+    drift = sum(T**i / math.factorial(i) * w[2 * (i + 1):2 * (i + 2)] for i in range(model.k + 1))
     expected = {"flat": alpha * gain * error, "modified": gain * (alpha * error - drift)}
     for name, nu_dot in expected.items():
         controls = model.evaluate_controls(name, z, rho, alpha, T)
         top = np.array([system.forward(z[:, j], controls[:, j]) for j in range(SAMPLES)])
         assert_allclose(top[:, :, -1].T, nu_dot, rtol=1e-9, atol=1e-9)
+    # direct: ∂g/∂u_d u̇_d = α e, the Jacobian by central differences of the hand predictor
     controls = model.evaluate_controls("direct", z, rho, alpha, T)
-    jacobian = numeric(model.dg_du.reshape(4, 1), model, z, T=T).reshape(2, 2, SAMPLES)
-    assert_allclose(np.einsum("ijs,js->is", jacobian, controls), alpha * error, rtol=1e-9)
+    step = 1e-6
+    columns = []
+    for name in (c.name for c in model.u_d):
+        shift = np.zeros_like(z)
+        shift[[c.name for c in model.z].index(name)] = step
+        columns.append((predictor_by_hand(model, z + shift, T)
+                        - predictor_by_hand(model, z - shift, T)) / (2 * step))
+    jacobian = np.stack(columns, axis=1)                       # (output, u_d, sample)
+    assert_allclose(np.einsum("ijs,js->is", jacobian, controls), alpha * error, rtol=1e-6,
+                    atol=1e-6)
 
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
@@ -216,8 +285,8 @@ def test_flat_controller_equals_phi_chain_rule(model):
     rho = RNG.uniform(-10, 10, (2, SAMPLES))
     alpha, T = 3.0, 0.5
     nu_dot = alpha * math.factorial(model.k + 1) / T ** (model.k + 1) * (
-        rho - model.evaluate_predictor(z, T))
-    w = model.evaluate_psi(z)
+        rho - predictor_by_hand(model, z, T))
+    w = PSI_BY_HAND[model.name](z)
     system = model.flatsys()
     for j in range(SAMPLES):
         flag = np.vstack([w[:, j].reshape(-1, model.m), nu_dot[:, j]]).T
@@ -288,8 +357,9 @@ def test_third_model_needs_no_new_controller_code():
     result = flatnr.simulate(model, flatnr.constant([1.0, -2.0]), 4.0, 0.3, t_final=8.0,
                              px0=0.0, py0=0.0)
     assert result.error[-1] < 1e-6
-    with pytest.raises(ParameterError, match="^controller: .*no printed closed form"):
+    with pytest.raises(ParameterError, match="^controller: .*no printed closed form") as caught:
         model.controller("paper")
+    assert caught.value.parameter == "controller"
 
 
 def test_inconsistent_declaration_raises():
@@ -312,5 +382,7 @@ def test_with_parameters():
     w = longer.evaluate_psi(np.array([p_x, p_y, theta, v, delta, a]))
     expected = a * math.cos(theta) - v**2 / 3.0 * math.sin(theta) * math.tan(delta)
     assert w[4] == pytest.approx(expected, rel=1e-14)
-    with pytest.raises(ParameterError, match="wheelbase"):
+    with pytest.raises(ParameterError) as caught:
         bicycle.model.with_parameters(wheelbase=3.0)
+    assert caught.value.parameter == "wheelbase"
+    assert "['l']" in str(caught.value)                        # says what to pass instead

@@ -162,8 +162,9 @@ def test_trivial_system_bad_k(k):
 
 
 def test_trivial_system_numpy_integers_accepted():
-    A, B, C = trivial_system(np.int64(2), np.int32(1))
-    assert A.shape == (4, 4)
+    for got, expected in zip(trivial_system(np.int64(2), np.int32(1)), chain_by_hand(2, 1),
+                             strict=True):
+        assert_allclose(got, expected, atol=0)
 
 
 @pytest.mark.parametrize("m, gains", [(1, [1, 5, 10, 10, 5]), (2, [6, 11, 6]), (1, [3]),
@@ -185,9 +186,10 @@ def test_stabilised_chain(m, gains):
     assert_allclose(np.poly(A), expected, rtol=1e-6, atol=1e-6)
 
 
-def test_stabilised_chain_zero_gains_is_trivial_system():
-    for A1, A2 in zip(stabilised_chain(2, [0, 0, 0]), trivial_system(2, 2), strict=True):
-        assert_allclose(A1, A2, atol=0)
+def test_stabilised_chain_zero_gains_is_the_chain():
+    # against the chain built by hand (trivial_system itself calls stabilised_chain)
+    for got, expected in zip(stabilised_chain(2, [0, 0, 0]), chain_by_hand(2, 2), strict=True):
+        assert_allclose(got, expected, atol=0)
 
 
 def test_stabilised_chain_bad_input():
@@ -386,12 +388,11 @@ def test_linear_nr_symbolic_matches_numeric():
 @pytest.mark.parametrize("m, k", [(m, k) for m in (1, 2) for k in range(5)])
 def test_modified_spectrum_is_minus_alpha_and_roots_of_p0(m, k):
     """Trivial chain: spec = {-α (m times)} ∪ roots of P_0, P_0 the α-free part of the
-    plain loop's P_α (flatnr.characteristic_polynomial, which the modified law does not touch)."""
+    plain loop's P_α: (Σ_{i<=k+1} (sT)^i / i!)^m up to a constant (Appendix, by hand)."""
     a, horizon = 2.5, 0.7
     A, B, C = trivial_system(m, k)
-    P_0 = p_terms(characteristic_polynomial(A, B, C, horizon), m)[0]
-    expected = np.concatenate([np.full(m, -a),
-                               np.roots([float(c) for c in P_0.all_coeffs()])])
+    taylor = [horizon**i / math.factorial(i) for i in range(k + 1, -1, -1)]
+    expected = np.concatenate([np.full(m, -a), np.tile(np.roots(taylor), m)])
     nr = LinearNR(A, B, C, a, horizon)
     assert_same_spectrum(np.linalg.eigvals(nr.augmented_matrix(modified=True)), expected,
                          rtol=1e-6, atol=1e-6)
@@ -723,15 +724,37 @@ def test_alpha_threshold_numerically(k, horizon):
         assert np.linalg.eigvals(augmented_matrix(A, B, C, a * factor, horizon)).real.max() > 0
 
 
-def test_alpha_threshold_k0_stable_for_every_alpha():
+@pytest.mark.parametrize("m", [1, 2])
+@pytest.mark.parametrize("horizon", [0.1, 1.0, 7.0])
+def test_alpha_threshold_k0_stable_for_every_alpha(m, horizon):
+    # k = 0: s^2 + α s + α/T is Hurwitz for every α > 0, so the threshold is 0
+    assert alpha_threshold(0, horizon) == 0
+    A, B, C = trivial_system(m, 0)
     for a in (1e-3, 0.1, 1.0, 1e3):
-        assert chain_polynomial_roots(0, a, 1.0).real.max() < 0
+        assert chain_polynomial_roots(0, a, horizon).real.max() < 0
+        loop = LinearNR(A, B, C, a, horizon).closed_loop()
+        assert np.linalg.eigvals(np.asarray(loop.A, dtype=float)).real.max() < 0
+
+
+def bisect_threshold(k, horizon, low=1e-6, high=1e6, steps=80):
+    """α where the numpy roots of the hand-built P_α cross the imaginary axis (bisection)."""
+    assert chain_polynomial_roots(k, low, horizon).real.max() > 0
+    assert chain_polynomial_roots(k, high, horizon).real.max() < 0
+    for _ in range(steps):
+        middle = math.sqrt(low * high)
+        if chain_polynomial_roots(k, middle, horizon).real.max() < 0:
+            high = middle
+        else:
+            low = middle
+    return high
 
 
 @pytest.mark.parametrize("k", [1, 2, 3])
 def test_alpha_threshold_times_T_is_constant(k):
-    products = [alpha_threshold(k, horizon) * horizon for horizon in (0.1, 0.5, 1.0, 4.0, 30.0)]
-    assert_allclose(products, products[0], rtol=1e-12)
+    # α* T is the same number β_k for every T, and it is where numpy's roots cross
+    bisected = bisect_threshold(k, 1.0)
+    for horizon in (0.1, 0.5, 1.0, 4.0, 30.0):
+        assert_allclose(alpha_threshold(k, horizon) * horizon, bisected, rtol=1e-8)
 
 
 def test_alpha_threshold_hand_values():
@@ -739,6 +762,9 @@ def test_alpha_threshold_hand_values():
     assert_allclose(alpha_threshold(1, 2.0), 0.5, rtol=1e-12)
     # k = 2 (T = 1): s^4 + β s^3 + 3β s^2 + 6β s + 6β; Routh: 3β - 6 > 0, 12β^2 - 36β > 0
     assert_allclose(alpha_threshold(2, 1.0), 3.0, rtol=1e-12)
+    # k = 3 (T = 1): s^5 + β s^4 + 4β s^3 + 12β s^2 + 24β s + 24β; Routh's first column
+    # 1, β, 4β - 12, 6β(β - 5)/(β - 3), 8(β^2 - 6β - 3)/(β - 5), 24β: β > 3 + 2√3
+    assert_allclose(alpha_threshold(3, 1.0), 3 + 2 * math.sqrt(3), rtol=1e-12)
 
 
 def test_alpha_threshold_symbolic_horizon():

@@ -53,8 +53,15 @@ def test_from_callable_and_constant():
     reference = Reference.from_callable(circle, 2, name="circle")
     symbolic = Reference.from_expressions([sp.cos(t), sp.sin(t)])
     times = np.array([0.0, 0.5, 2.0])
-    assert_allclose(reference.derivatives(times, 2), symbolic.derivatives(times, 2), atol=1e-15)
+    # r, ṙ, r̈ of the unit circle by hand, shape (order + 1, m, len(times))
+    by_hand = np.array([[np.cos(times), np.sin(times)], [-np.sin(times), np.cos(times)],
+                        [-np.cos(times), -np.sin(times)]])
+    assert_allclose(reference.derivatives(times, 2), by_hand, atol=1e-15)
+    assert_allclose(symbolic.derivatives(times, 2), by_hand, atol=1e-15)
+    assert_allclose(reference.derivatives(0.5, 2), by_hand[:, :, 1], atol=1e-15)
+    assert_allclose(reference(times), by_hand[0], atol=1e-15)
     assert reference.position(0.5) == pytest.approx((math.cos(0.5), math.sin(0.5)))
+    assert symbolic.position(0.5) == pytest.approx((math.cos(0.5), math.sin(0.5)))
     assert reference.start is None
     fixed = flatnr.constant([3.0, -1.0])
     assert_allclose(fixed.derivatives(times, 2),
@@ -62,14 +69,27 @@ def test_from_callable_and_constant():
     assert fixed.position(7.0) == (3.0, -1.0)
 
 
-def test_by_name_and_errors():
-    """Names select the paper's references; bad arguments name the parameter."""
-    assert flatnr.get_reference("spiral").name == "spiral"
-    with pytest.raises(ParameterError, match="reference: unknown reference 'circle'"):
-        flatnr.get_reference("circle")
-    with pytest.raises(ParameterError, match="order"):
-        flatnr.sine().derivatives(1.0, -1)
-    with pytest.raises(ParameterError, match="expressions"):
-        Reference.from_expressions([sp.Symbol("x"), t])
-    with pytest.raises(ParameterError, match=r"point\[1\]"):
-        flatnr.constant([0.0, math.inf])
+@pytest.mark.parametrize("name, by_hand", [("sine", sine_by_hand), ("spiral", spiral_by_hand)])
+def test_by_name(name, by_hand):
+    """Names select the paper's references: the same values as §V's formulas."""
+    reference = flatnr.get_reference(name)
+    assert reference.name == name
+    times = np.linspace(0, 100, 11)
+    assert_allclose(reference(times), by_hand(times), rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("call, parameter", [
+    (lambda: flatnr.get_reference("circle"), "reference"),
+    (lambda: flatnr.sine().derivatives(1.0, -1), "order"),
+    (lambda: flatnr.sine().derivatives(1.0, 1.5), "order"),
+    (lambda: Reference.from_expressions([sp.Symbol("x"), t]), "expressions"),
+    (lambda: flatnr.constant([0.0, math.inf]), "point[1]"),
+    (lambda: flatnr.constant([math.nan, 0.0]), "point[0]"),
+    (lambda: flatnr.constant(["a", 0.0]), "point[0]"),
+])
+def test_errors_name_the_parameter(call, parameter):
+    """Bad arguments raise ParameterError whose .parameter is the argument."""
+    with pytest.raises(ParameterError) as caught:
+        call()
+    assert caught.value.parameter == parameter
+    assert str(caught.value).startswith(f"{parameter}: ")

@@ -99,8 +99,8 @@ def test_is_hurwitz_random_integer(coeffs):
 
 
 def test_random_sample_has_both_outcomes():
-    # the parametrised sample above must exercise both answers
-    outcomes = [max_real_root(c) < 0 for c in random_polynomials(300, seed=20240611)]
+    # is_hurwitz gives both answers on the sample above (a constant answer fails here)
+    outcomes = [is_hurwitz(c) for c in random_polynomials(300, seed=20240611)]
     assert 50 < sum(outcomes) < 250
 
 
