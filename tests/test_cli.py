@@ -41,11 +41,11 @@ def test_json_summary_matches_simulate(capsys, argv, model, reference, initial):
     assert (status, err) == (0, "")
     document = json.loads(out)
     chosen = flatnr.get_model(model)
-    expected = flatnr.simulate(model, reference, chosen.paper_alpha, chosen.paper_T,
+    expected = flatnr.simulate(model, reference, flatnr.paper.setting(chosen).alpha, flatnr.paper.setting(chosen).T,
                                t_final=float(SHORT), **initial)
     assert document["model"] == model and document["reference"] == reference
     assert document["parameters"] == {
-        "alpha": chosen.paper_alpha, "T": chosen.paper_T, "dt": 1e-3, "t_final": 2.0,
+        "alpha": flatnr.paper.setting(chosen).alpha, "T": flatnr.paper.setting(chosen).T, "dt": 1e-3, "t_final": 2.0,
         "controller": "flat", "method": "euler",
         "initial_state": dict(zip(expected.z_names, expected.z[0].tolist(), strict=True))}
     for key, value in initial.items():
@@ -88,7 +88,7 @@ def test_csv(capsys, tmp_path, model):
     path = tmp_path / "run.csv"
     assert run(capsys, "simulate", model, "sine", "--t-final", SHORT, "--csv", str(path))[0] == 0
     chosen = flatnr.get_model(model)
-    expected = flatnr.simulate(model, "sine", chosen.paper_alpha, chosen.paper_T,
+    expected = flatnr.simulate(model, "sine", flatnr.paper.setting(chosen).alpha, flatnr.paper.setting(chosen).T,
                                t_final=float(SHORT))
     header = path.read_text().splitlines()[0].split(",")
     inputs = [name for name in expected.input_names if name not in expected.z_names]

@@ -14,7 +14,9 @@ from numpy.testing import assert_allclose
 
 import flatnr
 from flatnr import bicycle, unicycle
-from flatnr.flat import FlatModel, ParameterError, flat_output_derivatives, reference_ahead
+from flatnr.model import FlatModel
+from flatnr.errors import ParameterError
+from flatnr.symbols import flat_output_derivatives, reference_ahead
 
 L = 2.0
 RNG = np.random.default_rng(20240613)
@@ -26,7 +28,7 @@ def random_z(model, count=SAMPLES):
     values = {"p_x": RNG.uniform(-20, 20, count), "p_y": RNG.uniform(-20, 20, count),
               "theta": RNG.uniform(-3, 3, count), "v": RNG.uniform(0.3, 5, count),
               "delta": RNG.uniform(-1.3, 1.3, count), "a": RNG.uniform(-3, 3, count)}
-    return np.array([values[c.name] for c in model.z])
+    return np.array([values[c.name] for c in model.chain.z])
 
 
 def unicycle_psi(z):
@@ -50,7 +52,7 @@ PSI_BY_HAND = {"unicycle": unicycle_psi, "bicycle": bicycle_psi}
 def predictor_by_hand(model, z, T):
     """ŷ(t+T) = Σ_{i<=k+1} T^i/i! y^(i) from the hand-written Ψ (§IV-A, §IV-B)."""
     w = PSI_BY_HAND[model.name](z)
-    return sum(T**i / math.factorial(i) * w[2 * i:2 * i + 2] for i in range(model.k + 2))
+    return sum(T**i / math.factorial(i) * w[2 * i:2 * i + 2] for i in range(model.chain.k + 2))
 
 
 def printed_predictor(name):
@@ -85,9 +87,9 @@ def bicycle_u_d(w):
 
 def numeric(expression, model, z, rho=(0.0, 0.0), alpha=3.0, T=0.5):
     """Evaluate a sympy expression of the closed-loop symbols at the columns of z."""
-    symbols = [*model.z, *reference_ahead(model.m), flatnr.alpha, flatnr.T,
+    symbols = [*model.chain.z, *reference_ahead(model.chain.m), flatnr.alpha, flatnr.T,
                *model.parameters]
-    values = [*z, *np.broadcast_to(np.reshape(rho, (model.m, -1)), (model.m, z.shape[1])),
+    values = [*z, *np.broadcast_to(np.reshape(rho, (model.chain.m, -1)), (model.chain.m, z.shape[1])),
               alpha, T, *(value for value, _ in model.parameters.values())]
     function = sp.lambdify(symbols, sp.Matrix(expression), "numpy")
     return np.array([np.broadcast_to(row, z.shape[1]) for row in function(*values)[:, 0]])
@@ -101,11 +103,11 @@ def numeric(expression, model, z, rho=(0.0, 0.0), alpha=3.0, T=0.5):
 def test_chain_extension_and_partition(model, z, x_d, u_d, controls, inputs, k):
     """§IV: k, z = states + extended inputs, x_d / u_d as the paper partitions them."""
     names = lambda symbols: " ".join(s.name for s in symbols)  # noqa: E731
-    assert (model.k, model.r) == (k, k + 2)
-    assert names(model.z) == z
-    assert names(model.x_d) == x_d
-    assert names(model.u_d) == u_d
-    assert names(model.controls) == controls
+    assert (model.chain.k, model.chain.r) == (k, k + 2)
+    assert names(model.chain.z) == z
+    assert names(model.chain.x_d) == x_d
+    assert names(model.chain.u_d) == u_d
+    assert names(model.chain.controls) == controls
     assert names(model.inputs) == inputs
 
 
@@ -116,12 +118,12 @@ def test_symbolic_round_trip_and_flatness(model):
     Both residuals are also formed here from the declaration (Φ, f) and the derived Ψ,
     so a residual method that returned zeros would not pass.
     """
-    assert model.round_trip_residual().is_zero_matrix
-    assert model.parametrisation_residual().is_zero_matrix
-    phi = {c: model.parametrisation[c] for c in model.z}
-    assert sp.simplify(model.psi.xreplace(phi) - model.w).is_zero_matrix
-    chain = flat_output_derivatives(model.m, model.k + 2)
-    moves = [(chain[j][i], chain[j + 1][i]) for j in range(model.k + 2) for i in range(model.m)]
+    assert model.chain.round_trip_residual().is_zero_matrix
+    assert model.chain.parametrisation_residual().is_zero_matrix
+    phi = {c: model.parametrisation[c] for c in model.chain.z}
+    assert sp.simplify(model.chain.psi.xreplace(phi) - model.chain.w).is_zero_matrix
+    chain = flat_output_derivatives(model.chain.m, model.chain.k + 2)
+    moves = [(chain[j][i], chain[j + 1][i]) for j in range(model.chain.k + 2) for i in range(model.chain.m)]
     for state, rate in zip(model.states, model.dynamics, strict=True):
         along_chain = sum(sp.diff(model.parametrisation[state], y) * dy for y, dy in moves)
         substituted = rate.xreplace({c: model.parametrisation[c]
@@ -133,9 +135,9 @@ def test_symbolic_round_trip_and_flatness(model):
 def test_numeric_round_trips(model):
     """Φ∘Ψ = id on random z and Ψ∘Φ = id on random w."""
     z = random_z(model)
-    assert_allclose(model.evaluate_phi(model.evaluate_psi(z)), z, rtol=1e-12, atol=1e-12)
-    w = RNG.uniform(-4, 4, (len(model.w), SAMPLES))
-    assert_allclose(model.evaluate_psi(model.evaluate_phi(w)), w, rtol=1e-10, atol=1e-10)
+    assert_allclose(model.numeric.phi(model.numeric.psi(z)), z, rtol=1e-12, atol=1e-12)
+    w = RNG.uniform(-4, 4, (len(model.chain.w), SAMPLES))
+    assert_allclose(model.numeric.psi(model.numeric.phi(w)), w, rtol=1e-10, atol=1e-10)
 
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
@@ -143,7 +145,7 @@ def test_psi_matches_the_printed_derivatives(model):
     """Ψ from Lie derivatives equals §IV's ṗ = v[cos θ, sin θ] and (bicycle)
     p̈ = [a cos θ - v²/l sin θ tan δ, …]."""
     z = random_z(model)
-    assert_allclose(model.evaluate_psi(z), PSI_BY_HAND[model.name](z), rtol=1e-12)
+    assert_allclose(model.numeric.psi(z), PSI_BY_HAND[model.name](z), rtol=1e-12)
 
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
@@ -151,9 +153,9 @@ def test_flatsys_round_trip(model):
     """python-control FlatSystem: reverse(forward(z, u̇_d)) = (z, u̇_d), and back."""
     system = model.flatsys()
     z = random_z(model, 1)[:, 0]
-    controls = RNG.uniform(-2, 2, model.m)
+    controls = RNG.uniform(-2, 2, model.chain.m)
     flag = system.forward(z, controls)
-    assert [len(f) for f in flag] == [model.k + 3] * model.m
+    assert [len(f) for f in flag] == [model.chain.k + 3] * model.chain.m
     z_back, controls_back = system.reverse(flag)
     assert_allclose(z_back, z, rtol=1e-12, atol=1e-12)
     assert_allclose(controls_back, controls, rtol=1e-10, atol=1e-10)
@@ -175,19 +177,19 @@ def test_predictor_equals_the_printed_predictors(model):
     """g(z) = Σ T^i/i! y^(i)(z) is the paper's ŷ(t+T), typed in here (sympy identity);
     the library's transcription (paper_predictor) is the same, and so is the numeric g."""
     printed = printed_predictor(model.name)
-    assert sp.simplify(model.predictor - printed).is_zero_matrix
+    assert sp.simplify(model.chain.predictor - printed).is_zero_matrix
     module = unicycle if model is unicycle.model else bicycle
     assert sp.simplify(module.paper_predictor() - printed).is_zero_matrix
     z = random_z(model)
-    assert_allclose(model.evaluate_predictor(z, 0.7), predictor_by_hand(model, z, 0.7),
+    assert_allclose(model.numeric.predictor(z, 0.7), predictor_by_hand(model, z, 0.7),
                     rtol=1e-12, atol=1e-12)
 
 
 def test_singular_sets():
     """det(∂g/∂u_d) vanishes at v = 0 (both) and has a pole at cos δ = 0 (bicycle)."""
-    assert set(unicycle.model.singular_factors) == {unicycle.v}
-    assert set(bicycle.model.singular_factors) == {bicycle.v, sp.cos(bicycle.delta)}
-    determinant = sp.simplify(bicycle.model.dg_du.det())
+    assert set(unicycle.model.chain.singular_factors) == {unicycle.v}
+    assert set(bicycle.model.chain.singular_factors) == {bicycle.v, sp.cos(bicycle.delta)}
+    determinant = sp.simplify(bicycle.model.chain.dg_du.det())
     expected = -flatnr.T**4 * bicycle.v**2 / (4 * bicycle.l * sp.cos(bicycle.delta) ** 2)
     assert sp.simplify(determinant - expected) == 0
 
@@ -195,8 +197,8 @@ def test_singular_sets():
 def test_unicycle_flat_equals_direct():
     """§IV-A: ∂u/∂ỹ = 0, so the flat controller is Wardi's NR on (x_d, u_d)."""
     model = unicycle.model
-    assert model.extra_terms.is_zero_matrix
-    assert sp.simplify(model.controller("flat") - model.controller("direct")).is_zero_matrix
+    assert model.chain.extra_terms.is_zero_matrix
+    assert sp.simplify(model.controllers["flat"] - model.controllers["direct"]).is_zero_matrix
 
 
 def test_bicycle_flat_minus_direct_is_the_chain_rule_term():
@@ -208,8 +210,8 @@ def test_bicycle_flat_minus_direct_is_the_chain_rule_term():
     model = bicycle.model
     z = random_z(model)
     rho = RNG.uniform(-10, 10, (2, SAMPLES))
-    difference = (numeric(model.controller("flat"), model, z, rho)
-                  - numeric(model.controller("direct"), model, z, rho))
+    difference = (numeric(model.controllers["flat"], model, z, rho)
+                  - numeric(model.controllers["direct"], model, z, rho))
     w = bicycle_psi(z)
     velocity, nu = w[2:4], w[4:6]
     step = 1e-5
@@ -219,13 +221,13 @@ def test_bicycle_flat_minus_direct_is_the_chain_rule_term():
 
     chain_term = (bicycle_u_d(shifted(step)) - bicycle_u_d(shifted(-step))) / (2 * step)
     assert_allclose(difference, chain_term, rtol=1e-6, atol=1e-8)
-    assert_allclose(model.evaluate_extra_terms(z), chain_term, rtol=1e-6, atol=1e-8)
+    assert_allclose(model.numeric.extra_terms(z), chain_term, rtol=1e-6, atol=1e-8)
 
 
 def test_bicycle_chain_rule_term_closed_form():
     """∂u_d/∂ỹ · ỹ̇ = [-3 (a/v) sin δ cos δ, v³ tan²δ / l²] (rows [ω_δ, ȧ])."""
     expected = extra_terms_by_hand("bicycle")
-    assert sp.simplify(bicycle.model.extra_terms - expected).is_zero_matrix
+    assert sp.simplify(bicycle.model.chain.extra_terms - expected).is_zero_matrix
 
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
@@ -235,17 +237,17 @@ def test_direct_plus_extra_is_flat(model):
     The expected form is built here from the printed predictor and the hand-derived
     extra terms, not from the model's predictor, Jacobian or extra_terms.
     """
-    controller = model.controller("direct+extra")
+    controller = model.controllers["direct+extra"]
     printed = printed_predictor(model.name)
-    error = reference_ahead(model.m) - printed
-    by_hand = (flatnr.alpha * printed.jacobian(model.u_d).inv() * error
+    error = reference_ahead(model.chain.m) - printed
+    by_hand = (flatnr.alpha * printed.jacobian(model.chain.u_d).inv() * error
                + extra_terms_by_hand(model.name))
     z, rho = random_z(model), RNG.uniform(-10, 10, (2, SAMPLES))
     assert_allclose(numeric(controller, model, z, rho), numeric(by_hand, model, z, rho),
                     rtol=1e-9, atol=1e-9)
-    assert sp.simplify(controller - model.controller("flat")).is_zero_matrix
-    assert_allclose(model.evaluate_controls("direct+extra", z, rho, 3.0, 0.5),
-                    model.evaluate_controls("flat", z, rho, 3.0, 0.5), rtol=1e-9, atol=1e-9)
+    assert sp.simplify(controller - model.controllers["flat"]).is_zero_matrix
+    assert_allclose(model.numeric.controls("direct+extra", z, rho, 3.0, 0.5),
+                    model.numeric.controls("flat", z, rho, 3.0, 0.5), rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
@@ -256,21 +258,21 @@ def test_controllers_act_as_designed(model):
     alpha, T = 3.0, 0.5
     system = model.flatsys()
     error = rho - predictor_by_hand(model, z, T)
-    gain = math.factorial(model.k + 1) / T ** (model.k + 1)
+    gain = math.factorial(model.chain.k + 1) / T ** (model.chain.k + 1)
     w = PSI_BY_HAND[model.name](z)
-    drift = sum(T**i / math.factorial(i) * w[2 * (i + 1):2 * (i + 2)] for i in range(model.k + 1))
+    drift = sum(T**i / math.factorial(i) * w[2 * (i + 1):2 * (i + 2)] for i in range(model.chain.k + 1))
     expected = {"flat": alpha * gain * error, "modified": gain * (alpha * error - drift)}
     for name, nu_dot in expected.items():
-        controls = model.evaluate_controls(name, z, rho, alpha, T)
+        controls = model.numeric.controls(name, z, rho, alpha, T)
         top = np.array([system.forward(z[:, j], controls[:, j]) for j in range(SAMPLES)])
         assert_allclose(top[:, :, -1].T, nu_dot, rtol=1e-9, atol=1e-9)
     # direct: ∂g/∂u_d u̇_d = α e, the Jacobian by central differences of the hand predictor
-    controls = model.evaluate_controls("direct", z, rho, alpha, T)
+    controls = model.numeric.controls("direct", z, rho, alpha, T)
     step = 1e-6
     columns = []
-    for name in (c.name for c in model.u_d):
+    for name in (c.name for c in model.chain.u_d):
         shift = np.zeros_like(z)
-        shift[[c.name for c in model.z].index(name)] = step
+        shift[[c.name for c in model.chain.z].index(name)] = step
         columns.append((predictor_by_hand(model, z + shift, T)
                         - predictor_by_hand(model, z - shift, T)) / (2 * step))
     jacobian = np.stack(columns, axis=1)                       # (output, u_d, sample)
@@ -284,14 +286,14 @@ def test_flat_controller_equals_phi_chain_rule(model):
     z = random_z(model)
     rho = RNG.uniform(-10, 10, (2, SAMPLES))
     alpha, T = 3.0, 0.5
-    nu_dot = alpha * math.factorial(model.k + 1) / T ** (model.k + 1) * (
+    nu_dot = alpha * math.factorial(model.chain.k + 1) / T ** (model.chain.k + 1) * (
         rho - predictor_by_hand(model, z, T))
     w = PSI_BY_HAND[model.name](z)
     system = model.flatsys()
     for j in range(SAMPLES):
-        flag = np.vstack([w[:, j].reshape(-1, model.m), nu_dot[:, j]]).T
+        flag = np.vstack([w[:, j].reshape(-1, model.chain.m), nu_dot[:, j]]).T
         _, controls = system.reverse(flag)
-        assert_allclose(controls, model.evaluate_controls("flat", z[:, [j]], rho[:, [j]],
+        assert_allclose(controls, model.numeric.controls("flat", z[:, [j]], rho[:, [j]],
                                                           alpha, T)[:, 0], rtol=1e-9)
 
 
@@ -301,7 +303,7 @@ def test_unicycle_paper_formula():
     With e = r - ŷ (eq. controller) the -αv term counts the prediction twice:
     the difference is exactly [ω, v̇] = [0, -αv].
     """
-    flat = unicycle.model.controller("flat")
+    flat = unicycle.model.controllers["flat"]
     corrected = unicycle.paper_controls(**unicycle.CORRECTIONS)
     assert sp.simplify(corrected - flat).is_zero_matrix
     double_count = unicycle.paper_controls(clockwise=False) - flat
@@ -317,7 +319,7 @@ def test_bicycle_paper_formula():
     R counterclockwise; e = r(t+T) - p(t); bracket [Tv + T²a/2, (T²/2) sin δ cos δ];
     ȧ extra term v³ tan²δ / l² (printed: / l).
     """
-    flat = bicycle.model.controller("flat")
+    flat = bicycle.model.controllers["flat"]
     assert sp.simplify(bicycle.paper_controls(**bicycle.CORRECTIONS) - flat).is_zero_matrix
     z, rho = random_z(bicycle.model), RNG.uniform(-10, 10, (2, SAMPLES))
     for key in bicycle.CORRECTIONS:
@@ -330,7 +332,7 @@ def test_bicycle_paper_formula():
 
 def test_bicycle_without_bracket_is_the_other_fix():
     """With e = r - ŷ as the paper defines it, the bracket must be dropped instead."""
-    flat = bicycle.model.controller("flat")
+    flat = bicycle.model.controllers["flat"]
     other = bicycle.paper_controls(clockwise=False, bracket=sp.zeros(2, 1),
                                    extra=bicycle.CORRECTIONS["extra"])
     assert sp.simplify(other - flat).is_zero_matrix
@@ -346,19 +348,19 @@ def test_third_model_needs_no_new_controller_code():
         parametrisation={p_x: y_1, p_y: y_2, v_x: dy_1, v_y: dy_2, a_x: ddy_1, a_y: ddy_2},
         parameters={}, initial={v_x: 0.0, v_y: 0.0}, paper_alpha=None, paper_T=None,
         paper_controls=None)
-    assert [c.name for c in model.u_d] == ["v_x", "v_y"]
+    assert [c.name for c in model.chain.u_d] == ["v_x", "v_y"]
     A, B, C = flatnr.trivial_system(2, 0)
     linear = flatnr.LinearNR(A, B, C, 4.0, 0.3)
     z = RNG.uniform(-3, 3, 4)
     rho = RNG.uniform(-3, 3, 2)
     expected = linear.u_dot(z[:2], z[2:], rho)
     for name in ("flat", "direct"):
-        assert_allclose(model.evaluate_controls(name, z, rho, 4.0, 0.3), expected, rtol=1e-12)
+        assert_allclose(model.numeric.controls(name, z, rho, 4.0, 0.3), expected, rtol=1e-12)
     result = flatnr.simulate(model, flatnr.constant([1.0, -2.0]), 4.0, 0.3, t_final=8.0,
                              px0=0.0, py0=0.0)
     assert result.error[-1] < 1e-6
     with pytest.raises(ParameterError, match="^controller: .*no printed closed form") as caught:
-        model.controller("paper")
+        model.controllers["paper"]
     assert caught.value.parameter == "controller"
 
 

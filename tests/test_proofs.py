@@ -18,7 +18,7 @@ from numpy.testing import assert_allclose
 
 import flatnr
 from flatnr import T, alpha, bicycle, s, unicycle
-from flatnr.flat import reference_ahead
+from flatnr.symbols import reference_ahead
 
 RNG = np.random.default_rng(20250605)
 SAMPLES = 20
@@ -28,13 +28,13 @@ L = 2.0
 def random_z(model, count=SAMPLES):
     ranges = {"p_x": (-20, 20), "p_y": (-20, 20), "theta": (-3, 3), "v": (0.3, 5),
               "delta": (-1.3, 1.3), "a": (-3, 3)}
-    return np.array([RNG.uniform(*ranges[c.name], count) for c in model.z])
+    return np.array([RNG.uniform(*ranges[c.name], count) for c in model.chain.z])
 
 
 def at(expression, model, z, rho, a=3.0, horizon=0.5):
     """A sympy expression of z, r(t+T), α, T evaluated at the columns of z (numpy)."""
     values = {symbol: value for symbol, (value, _) in model.parameters.items()}
-    function = sp.lambdify([*model.z, *reference_ahead(model.m), alpha, T],
+    function = sp.lambdify([*model.chain.z, *reference_ahead(model.chain.m), alpha, T],
                            sp.Matrix(expression).xreplace(values), "numpy")
     result = function(*z, *rho, a, horizon)
     return np.array([np.broadcast_to(row, z.shape[1]) for row in result[:, 0]], dtype=float)
@@ -45,10 +45,10 @@ def at(expression, model, z, rho, a=3.0, horizon=0.5):
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
 def test_flat_is_direct_plus_extra_terms(model):
     """The α-terms of "flat" are "direct", the α-free rest is extra_terms (sympy)."""
-    flat, direct = model.controller("flat"), model.controller("direct")
-    assert sp.simplify(flat - direct - model.extra_terms).is_zero_matrix
+    flat, direct = model.controllers["flat"], model.controllers["direct"]
+    assert sp.simplify(flat - direct - model.chain.extra_terms).is_zero_matrix
     assert sp.simplify(alpha * flat.diff(alpha) - direct).is_zero_matrix
-    assert sp.simplify(flat.subs(alpha, 0) - model.extra_terms).is_zero_matrix
+    assert sp.simplify(flat.subs(alpha, 0) - model.chain.extra_terms).is_zero_matrix
 
 
 def test_bicycle_direct_is_nr_with_the_printed_predictor():
@@ -60,11 +60,11 @@ def test_bicycle_direct_is_nr_with_the_printed_predictor():
                    p_y + T * v * s_ + T**2 / 2 * (a * s_ + v**2 / wb * c * sp.tan(delta))])
     direct = alpha * g.jacobian([delta, a]).inv() * (reference_ahead(2) - g)
     z, rho = random_z(bicycle.model), RNG.uniform(-10, 10, (2, SAMPLES))
-    assert_allclose(at(bicycle.model.controller("direct"), bicycle.model, z, rho),
+    assert_allclose(at(bicycle.model.controllers["direct"], bicycle.model, z, rho),
                     at(direct, bicycle.model, z, rho), rtol=1e-9, atol=1e-9)
     extra = sp.Matrix([-3 * a / v * sp.sin(delta) * sp.cos(delta),
                        v**3 * sp.tan(delta) ** 2 / wb**2])
-    assert_allclose(at(bicycle.model.controller("flat"), bicycle.model, z, rho),
+    assert_allclose(at(bicycle.model.controllers["flat"], bicycle.model, z, rho),
                     at(direct + extra, bicycle.model, z, rho), rtol=1e-9, atol=1e-9)
 
 
@@ -150,10 +150,10 @@ def test_trivial_chain_output_is_not_b_transpose(k):
 def test_flat_law_is_nr_on_the_flat_output(model):
     """Under "flat", y^(k+2) along the declared dynamics is α (k+1)!/T^{k+1} (r(t+T) - ŷ):
     the α that the first line of §IV's ν̇ displays omits (Appendix gain typed in)."""
-    law = model.controller("flat")
-    rate = model.flag[model.k + 2].xreplace(dict(zip(model.controls, law, strict=True)))
-    nr = alpha * math.factorial(model.k + 1) / T ** (model.k + 1) * (reference_ahead(2)
-                                                                      - model.predictor)
+    law = model.controllers["flat"]
+    rate = model.chain.flag[model.chain.k + 2].xreplace(dict(zip(model.chain.controls, law, strict=True)))
+    nr = alpha * math.factorial(model.chain.k + 1) / T ** (model.chain.k + 1) * (reference_ahead(2)
+                                                                      - model.chain.predictor)
     z, rho = random_z(model), RNG.uniform(-10, 10, (2, SAMPLES))
     assert_allclose(at(rate, model, z, rho), at(nr, model, z, rho), rtol=1e-9, atol=1e-9)
     assert np.abs(at(rate - nr / alpha, model, z, rho)).max() > 1e-3     # the α-free line
@@ -181,7 +181,7 @@ def test_unicycle_corrected_formula_is_flat_and_printed_is_not():
     # R(θ) clockwise, so R^{-1}(θ) is the counterclockwise rotation
     printed = gain * _ccw(theta) * (r - y_hat) + sp.Matrix([-alpha * v, 0])
     z, rho = random_z(unicycle.model), RNG.uniform(-10, 10, (2, SAMPLES))
-    flat = at(unicycle.model.controller("flat"), unicycle.model, z, rho)[::-1]
+    flat = at(unicycle.model.controllers["flat"], unicycle.model, z, rho)[::-1]
     assert_allclose(at(corrected, unicycle.model, z, rho), flat, rtol=1e-9, atol=1e-9)
     assert np.all(np.abs(at(printed, unicycle.model, z, rho) - flat).max(axis=0) > 1e-3)
     paper = at(unicycle.paper_controls(), unicycle.model, z, rho)[::-1]
@@ -207,7 +207,7 @@ def test_bicycle_corrected_formula_is_flat_and_printed_is_not():
     corrected = form(_ccw(theta).T, r - p, T**2 / 2 * sd, v**3 / wb**2 * sp.tan(delta) ** 2)
     printed = form(_ccw(theta), r - y_hat, sd, v**3 / wb * sp.tan(delta) ** 2)
     z, rho = random_z(bicycle.model), RNG.uniform(-10, 10, (2, SAMPLES))
-    flat = at(bicycle.model.controller("flat"), bicycle.model, z, rho)[::-1]
+    flat = at(bicycle.model.controllers["flat"], bicycle.model, z, rho)[::-1]
     assert_allclose(at(corrected, bicycle.model, z, rho), flat, rtol=1e-9, atol=1e-9)
     assert np.all(np.abs(at(printed, bicycle.model, z, rho) - flat).max(axis=0) > 1e-3)
     paper = at(bicycle.paper_controls(), bicycle.model, z, rho)[::-1]
@@ -217,7 +217,7 @@ def test_bicycle_corrected_formula_is_flat_and_printed_is_not():
 def test_unicycle_errata_reading_is_flat():
     """§IV-A's formula with R counterclockwise and e = r(t+T) - p(t) is exactly "flat"."""
     reading = unicycle.paper_controls(clockwise=False, error="position")
-    assert sp.simplify(reading - unicycle.model.controller("flat")) == sp.zeros(2, 1)
+    assert sp.simplify(reading - unicycle.model.controllers["flat"]) == sp.zeros(2, 1)
     assert unicycle.CORRECTIONS == {"clockwise": False, "error": "position"}
 
 
@@ -230,7 +230,7 @@ def test_bicycle_errata_reading_misses_flat_by_bracket_and_extra():
     expected = sp.Matrix([-2 * alpha / T**2 * (1 - T**2 / 2) * sp.sin(delta) * sp.cos(delta),
                           (1 / wb - 1 / wb**2) * v**3 * sp.tan(delta) ** 2])   # [ω_δ, ȧ]
     z, rho = random_z(bicycle.model), RNG.uniform(-10, 10, (2, SAMPLES))
-    difference = at(reading - bicycle.model.controller("flat"), bicycle.model, z, rho)
+    difference = at(reading - bicycle.model.controllers["flat"], bicycle.model, z, rho)
     assert_allclose(difference, at(expected, bicycle.model, z, rho), rtol=1e-9, atol=1e-9)
     assert np.abs(at(expected, bicycle.model, z, rho)).max() > 1e-3
 
@@ -243,8 +243,8 @@ def bicycle_errata_reading():
     return flatnr.FlatModel(
         model.name, states=model.states, inputs=model.inputs, dynamics=model.dynamics,
         flat_output=model.flat_output, parametrisation=model.parametrisation,
-        parameters=model.parameters, initial=model.initial, paper_alpha=model.paper_alpha,
-        paper_T=model.paper_T,
+        parameters=model.parameters, initial=flatnr.paper.setting(model).initial, paper_alpha=flatnr.paper.setting(model).alpha,
+        paper_T=flatnr.paper.setting(model).T,
         paper_controls=functools.partial(bicycle.paper_controls, clockwise=False,
                                          error="position"))
 
@@ -254,8 +254,8 @@ def test_bicycle_errata_reading_converges(bicycle_errata_reading, reference, bou
     """Under the errata's reading the printed bicycle law converges (Euler, the paper's
     gains and starts), although the literal one diverges; "flat" is ten times closer."""
     model, reading = bicycle.model, bicycle_errata_reading
-    runs = {name: flatnr.simulate_batch(law, reference, alpha=model.paper_alpha,
-                                        T=model.paper_T, controller=controller,
+    runs = {name: flatnr.simulate_batch(law, reference, alpha=flatnr.paper.setting(model).alpha,
+                                        T=flatnr.paper.setting(model).T, controller=controller,
                                         t_final=40.0, after=20.0)
             for name, law, controller in (("literal", model, "paper"),
                                           ("reading", reading, "paper"),
@@ -269,9 +269,9 @@ def test_printed_forms_fail_in_closed_loop():
     """The literal bicycle form diverges on the sine; the corrected one ("flat") tracks."""
     model = bicycle.model
     with pytest.raises(flatnr.TrajectoryError):
-        flatnr.simulate("bicycle", "sine", model.paper_alpha, model.paper_T, t_final=20.0,
+        flatnr.simulate("bicycle", "sine", flatnr.paper.setting(model).alpha, flatnr.paper.setting(model).T, t_final=20.0,
                         controller="paper")
-    run = flatnr.simulate("bicycle", "sine", model.paper_alpha, model.paper_T, t_final=40.0)
+    run = flatnr.simulate("bicycle", "sine", flatnr.paper.setting(model).alpha, flatnr.paper.setting(model).T, t_final=40.0)
     assert run.error[run.t >= 20.0].max() < 0.01
 
 
@@ -295,6 +295,6 @@ def test_bicycle_predictor_is_second_order_taylor_of_frozen_flow():
     gaps = {}
     for horizon in (0.2, 0.1):
         exact = np.array([flow(z[:, j], horizon) for j in range(z.shape[1])]).T
-        gaps[horizon] = np.linalg.norm(exact - bicycle.model.evaluate_predictor(z, horizon), axis=0)
+        gaps[horizon] = np.linalg.norm(exact - bicycle.model.numeric.predictor(z, horizon), axis=0)
     assert np.all(gaps[0.2] > 1e-8)
     assert_allclose(gaps[0.2] / gaps[0.1], 8.0, rtol=0.15)

@@ -8,7 +8,7 @@ import sympy as sp
 from numpy.testing import assert_allclose
 
 import flatnr
-from flatnr.flat import ParameterError
+from flatnr.errors import ParameterError
 from flatnr.references import Reference, t
 
 
