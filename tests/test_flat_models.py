@@ -345,9 +345,7 @@ def test_third_model_needs_no_new_controller_code():
     model = FlatModel(
         "point mass", states=(p_x, p_y, v_x, v_y), inputs=(a_x, a_y),
         dynamics=(v_x, v_y, a_x, a_y), flat_output=(p_x, p_y),
-        parametrisation={p_x: y_1, p_y: y_2, v_x: dy_1, v_y: dy_2, a_x: ddy_1, a_y: ddy_2},
-        parameters={}, initial={v_x: 0.0, v_y: 0.0}, paper_alpha=None, paper_T=None,
-        paper_controls=None)
+        parametrisation={p_x: y_1, p_y: y_2, v_x: dy_1, v_y: dy_2, a_x: ddy_1, a_y: ddy_2})
     assert [c.name for c in model.chain.u_d] == ["v_x", "v_y"]
     A, B, C = flatnr.trivial_system(2, 0)
     linear = flatnr.LinearNR(A, B, C, 4.0, 0.3)
@@ -357,31 +355,30 @@ def test_third_model_needs_no_new_controller_code():
     for name in ("flat", "direct"):
         assert_allclose(model.numeric.controls(name, z, rho, 4.0, 0.3), expected, rtol=1e-12)
     result = flatnr.simulate(model, flatnr.constant([1.0, -2.0]), 4.0, 0.3, t_final=8.0,
-                             px0=0.0, py0=0.0)
+                             px0=0.0, py0=0.0, vx0=0.0, vy0=0.0)
     assert result.error[-1] < 1e-6
-    with pytest.raises(ParameterError, match="^controller: .*no printed closed form") as caught:
+    with pytest.raises(ParameterError, match="^controller: the paper prints no closed form") as caught:
         model.controllers["paper"]
     assert caught.value.parameter == "controller"
 
 
 def test_inconsistent_declaration_raises():
-    """ẏ that needs a recovered input (here ω in ṗ_x) is not a state of z: refuse it."""
+    """ẏ that needs a recovered input (here ω in ṗ_x): Φ no longer parametrises the
+    dynamics, and the declaration is refused when it is made."""
     p_x, p_y, theta = unicycle.p_x, unicycle.p_y, unicycle.theta
     v, omega = unicycle.v, unicycle.omega
-    broken = FlatModel(
-        "broken", states=(p_x, p_y, theta), inputs=(v, omega),
-        dynamics=(v * sp.cos(theta) + omega, v * sp.sin(theta), omega), flat_output=(p_x, p_y),
-        parametrisation=unicycle.model.parametrisation, parameters={}, initial={},
-        paper_alpha=None, paper_T=None, paper_controls=None)
-    with pytest.raises(ValueError, match="inconsistent"):
-        broken.round_trip_residual()
+    with pytest.raises(ParameterError, match="inconsistent") as caught:
+        FlatModel("broken", states=(p_x, p_y, theta), inputs=(v, omega),
+                  dynamics=(v * sp.cos(theta) + omega, v * sp.sin(theta), omega),
+                  flat_output=(p_x, p_y), parametrisation=unicycle.model.parametrisation)
+    assert caught.value.parameter == "parametrisation"
 
 
 def test_with_parameters():
     """A wheelbase l = 3 reaches the numeric maps; unknown parameters are refused."""
     longer = bicycle.model.with_parameters(l=3.0)
     p_x, p_y, theta, v, delta, a = 0.0, 0.0, 0.4, 2.0, 0.3, 0.5
-    w = longer.evaluate_psi(np.array([p_x, p_y, theta, v, delta, a]))
+    w = longer.numeric.psi(np.array([p_x, p_y, theta, v, delta, a]))
     expected = a * math.cos(theta) - v**2 / 3.0 * math.sin(theta) * math.tan(delta)
     assert w[4] == pytest.approx(expected, rel=1e-14)
     with pytest.raises(ParameterError) as caught:

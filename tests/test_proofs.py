@@ -6,7 +6,6 @@ Expected values come from the paper's formulas typed in here, from the theory
 (quadrature of the frozen-input flow), never from the code under test.
 """
 
-import functools
 import math
 
 import numpy as np
@@ -239,14 +238,8 @@ def test_bicycle_errata_reading_misses_flat_by_bracket_and_extra():
 def bicycle_errata_reading():
     """The bicycle whose "paper" controller is eq. (dynbicycleNRflat) with R counterclockwise
     and e = r(t+T) - p(t)."""
-    model = bicycle.model
-    return flatnr.FlatModel(
-        model.name, states=model.states, inputs=model.inputs, dynamics=model.dynamics,
-        flat_output=model.flat_output, parametrisation=model.parametrisation,
-        parameters=model.parameters, initial=flatnr.paper.setting(model).initial, paper_alpha=flatnr.paper.setting(model).alpha,
-        paper_T=flatnr.paper.setting(model).T,
-        paper_controls=functools.partial(bicycle.paper_controls, clockwise=False,
-                                         error="position"))
+    return bicycle.model.with_controller(
+        "errata reading", bicycle.paper_controls(clockwise=False, error="position"))
 
 
 @pytest.mark.parametrize("reference, bound", [("sine", 0.2), ("spiral", 2.0)])
@@ -258,7 +251,7 @@ def test_bicycle_errata_reading_converges(bicycle_errata_reading, reference, bou
                                         T=flatnr.paper.setting(model).T, controller=controller,
                                         t_final=40.0, after=20.0)
             for name, law, controller in (("literal", model, "paper"),
-                                          ("reading", reading, "paper"),
+                                          ("reading", reading, "errata reading"),
                                           ("flat", model, "flat"))}
     assert runs["literal"].diverged[0]
     assert not runs["reading"].diverged[0] and runs["reading"].max_error[0] < bound
