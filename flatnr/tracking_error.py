@@ -280,8 +280,21 @@ def steady_state_error(reference, times, k, alpha, T, dt=None):
 def predicted_error(reference, times, k, alpha, T, dt=None):
     """|r(t) - y(t)| of the linear NR loop on the flat chain after the transient.
 
-    The norm over the components of :func:`steady_state_error` (same parameters and
-    errors), shape (N,) [m]: the tracking error ``Simulation.error`` of a flat vehicle
-    under the "flat" controller approaches it (§V).
+    Parameters
+    ----------
+    reference, times, k, alpha, T, dt
+        As in :func:`steady_state_error`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (N,) [m]: the norm over the components of :func:`steady_state_error`, which
+        the tracking error ``Simulation.error`` of a flat vehicle under the "flat"
+        controller approaches after its transient (§V).
+
+    Raises
+    ------
+    flatnr.ParameterError
+        As in :func:`steady_state_error`.
     """
     return np.linalg.norm(steady_state_error(reference, times, k, alpha, T, dt), axis=0)
