@@ -15,7 +15,7 @@ A model is a :class:`FlatModel` declared in sympy (see :mod:`flatnr.unicycle`);
 its flat chain is ``model.chain``, its controllers ``model.controllers``.
 """
 
-from . import bicycle, paper, unicycle
+from . import bicycle, paper, tracking_error, unicycle
 from .batch import BatchSummary, simulate_batch
 from .controllers import CONTROLLERS
 from .errors import ParameterError, TrajectoryError
@@ -73,6 +73,7 @@ __all__ = [
     "stabilised_chain",
     "sufficient_condition",
     "t",
+    "tracking_error",
     "trivial_system",
     "unicycle",
 ]

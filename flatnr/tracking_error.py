@@ -28,9 +28,10 @@ import numpy as np
 import scipy.linalg
 import sympy as sp
 
-from .flat import ParameterError, require_number
+from .errors import ParameterError, require_number
 from .linear import LinearNR, trivial_system
-from .references import Reference, t
+from .references import Reference
+from .symbols import t
 
 
 class ExponentialTerm(NamedTuple):
