@@ -250,19 +250,32 @@ class FlatModel:
         return _CHECKS[self.declaration_key]
 
     def random_flat_states(self, count, *, seed=0, scale=2.0):
-        """``count`` random flat states w (columns, shape (m(k+2), ≤ count)), uniform in
-        ±``scale``, at which Φ is finite and off the singular set of ∂g/∂u_d."""
+        """``count`` random flat states w, uniform in ±``scale``, at which Φ is finite and
+        off the singular set of ∂g/∂u_d.
+
+        Returns
+        -------
+        numpy.ndarray, shape (m(k+2), count)
+
+        Raises
+        ------
+        ParameterError
+            When fewer than one in a hundred draws is usable (Φ's domain is tiny).
+        """
         _, parameters, _, _, phi, _ = self._checks()
         values = [self.parameter_values[p] for p in parameters]
         rng = np.random.default_rng(seed)
-        w = rng.uniform(-scale, scale, (len(self.chain.w), 4 * count))
+        w = rng.uniform(-scale, scale, (len(self.chain.w), 100 * count))
         with np.errstate(all="ignore"):
             z = _rows(phi(*w, *values), w.shape[1])
-        good = np.all(np.isfinite(z), axis=0) & (np.abs(z[-1]) > 1e-9)
-        return w[:, good][:, :count]
+        good = np.flatnonzero(np.all(np.isfinite(z), axis=0) & (np.abs(z[-1]) > 1e-9))
+        if good.size < count:
+            raise ParameterError("count", f"only {good.size} of {w.shape[1]} random flat states "
+                                          f"are inside Φ's domain; ask for fewer")
+        return w[:, good[:count]]
 
     def random_states(self, count, *, seed=0, scale=2.0):
-        """``count`` random closed-loop states z = Φ(w) (columns, shape (len(z), ≤ count)) at
+        """``count`` random closed-loop states z = Φ(w) (columns, shape (len(z), count)) at
         the flat states of :meth:`random_flat_states`: inside Φ's branch, off the singular
         set. The columns can be passed on to ``model.numeric`` functions."""
         return self.numeric.phi(self.random_flat_states(count, seed=seed, scale=scale))
@@ -287,10 +300,11 @@ class FlatModel:
                 f"Φ is not a flat parametrisation of the dynamics: d/dt Φ({self.states[row]}) "
                 f"- f_{row + 1}(Φ) = {errors[row, column]:.3g} at a random flat state (it must "
                 f"be 0); check Φ of {self.states[row]} and of the inputs in f_{row + 1}")
-        w = self.random_flat_states(CHECK_POINTS)
-        if w.shape[1] < CHECK_POINTS // 2:
+        try:
+            w = self.random_flat_states(CHECK_POINTS)
+        except ParameterError:
             raise ParameterError("parametrisation", "Φ is singular or not finite at most random "
-                                 "flat states; check its domain and the parameter values")
+                                 "flat states; check its domain and the parameter values") from None
         with np.errstate(all="ignore"):
             z = _rows(phi(*w, *values), w.shape[1])[:-1]
             round_trip = _rows(psi(*z, *values), w.shape[1]) - w

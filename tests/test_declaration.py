@@ -117,3 +117,17 @@ def test_with_parameters_accepts_only_positive_finite_wheelbases(value):
         with pytest.raises(flatnr.ParameterError) as caught:
             flatnr.bicycle.model.with_parameters(l=value)
         assert caught.value.parameter == "l"
+
+
+@pytest.mark.parametrize("name", ["unicycle", "bicycle"])
+def test_random_states_are_inside_phi_and_off_the_singular_set(name):
+    """model.random_states: Φ(Ψ(z)) = z (inside Φ's branch), the singular product is not
+    zero, reproducible by seed, and as many as asked for."""
+    model = flatnr.get_model(name)
+    z = model.random_states(50, seed=3)
+    assert z.shape == (len(model.chain.z), 50)
+    np.testing.assert_allclose(model.numeric.phi(model.numeric.psi(z)), z, atol=1e-9)
+    singular = model.numeric.singular_product()
+    assert min(abs(singular(*column)) for column in z.T) > 1e-9
+    np.testing.assert_array_equal(z, model.random_states(50, seed=3))
+    assert not np.array_equal(z, model.random_states(50, seed=4))
