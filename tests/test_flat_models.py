@@ -24,11 +24,8 @@ SAMPLES = 25
 
 
 def random_z(model, count=SAMPLES):
-    """Random closed-loop states inside Φ's branch: v > 0, |θ| < π, |δ| < π/2."""
-    values = {"p_x": RNG.uniform(-20, 20, count), "p_y": RNG.uniform(-20, 20, count),
-              "theta": RNG.uniform(-3, 3, count), "v": RNG.uniform(0.3, 5, count),
-              "delta": RNG.uniform(-1.3, 1.3, count), "a": RNG.uniform(-3, 3, count)}
-    return np.array([values[c.name] for c in model.chain.z])
+    """Random closed-loop states inside Φ's branch (the library's sampler, seeded here)."""
+    return model.random_states(count, seed=int(RNG.integers(2**31)))
 
 
 def unicycle_psi(z):
@@ -87,12 +84,9 @@ def bicycle_u_d(w):
 
 def numeric(expression, model, z, rho=(0.0, 0.0), alpha=3.0, T=0.5):
     """Evaluate a sympy expression of the closed-loop symbols at the columns of z."""
-    symbols = [*model.chain.z, *reference_ahead(model.chain.m), flatnr.alpha, flatnr.T,
-               *model.parameters]
-    values = [*z, *np.broadcast_to(np.reshape(rho, (model.chain.m, -1)), (model.chain.m, z.shape[1])),
-              alpha, T, *(value for value, _ in model.parameters.values())]
-    function = sp.lambdify(symbols, sp.Matrix(expression), "numpy")
-    return np.array([np.broadcast_to(row, z.shape[1]) for row in function(*values)[:, 0]])
+    arguments = [*model.chain.z, *reference_ahead(model.chain.m), flatnr.alpha, flatnr.T]
+    rho = np.broadcast_to(np.reshape(rho, (model.chain.m, -1)), (model.chain.m, z.shape[1]))
+    return model.numeric.expression(expression, arguments)(*z, *rho, alpha, T)
 
 
 @pytest.mark.parametrize("model, z, x_d, u_d, controls, inputs, k", [

@@ -25,18 +25,14 @@ L = 2.0
 
 
 def random_z(model, count=SAMPLES):
-    ranges = {"p_x": (-20, 20), "p_y": (-20, 20), "theta": (-3, 3), "v": (0.3, 5),
-              "delta": (-1.3, 1.3), "a": (-3, 3)}
-    return np.array([RNG.uniform(*ranges[c.name], count) for c in model.chain.z])
+    """Random closed-loop states inside Φ's branch (the library's sampler, seeded here)."""
+    return model.random_states(count, seed=int(RNG.integers(2**31)))
 
 
 def at(expression, model, z, rho, a=3.0, horizon=0.5):
     """A sympy expression of z, r(t+T), α, T evaluated at the columns of z (numpy)."""
-    values = {symbol: value for symbol, (value, _) in model.parameters.items()}
-    function = sp.lambdify([*model.chain.z, *reference_ahead(model.chain.m), alpha, T],
-                           sp.Matrix(expression).xreplace(values), "numpy")
-    result = function(*z, *rho, a, horizon)
-    return np.array([np.broadcast_to(row, z.shape[1]) for row in result[:, 0]], dtype=float)
+    arguments = [*model.chain.z, *reference_ahead(model.chain.m), alpha, T]
+    return model.numeric.expression(expression, arguments)(*z, *rho, a, horizon)
 
 
 # --- §III-C: flat = direct + ∂u/∂ỹ ỹ̇ ---------------------------------------------------
