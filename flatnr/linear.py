@@ -2,7 +2,9 @@
 
 Matrices may be numeric (numpy) or symbolic (sympy); ``alpha`` and ``T`` may be
 numbers or the symbols of :mod:`flatnr.symbols`. Numeric input gives numpy
-arrays, anything symbolic gives sympy matrices.
+arrays, anything symbolic gives sympy matrices. A bad argument (bool, string, None,
+complex, NaN or inf, a misshapen matrix, a symbol where a number is needed) raises
+:class:`flatnr.ParameterError` naming it.
 """
 
 import math
@@ -23,16 +25,61 @@ def _is_symbolic(*values):
     return any(isinstance(v, sp.Basic | sp.MatrixBase) for v in values)
 
 
-def _require_positive(name, value, fix):
-    if isinstance(value, sp.Basic) and value.free_symbols:
-        if value.is_positive:
-            return
-        raise ParameterError(name, f"the symbol must be declared positive ({fix})")
+def _require_positive(name, value, fix, *, symbolic=True):
+    """A finite number > 0, or (``symbolic``) a sympy expression declared positive.
+
+    Sympy numbers (``Rational(1, 2)``) count as numbers; booleans, strings, None and
+    complex numbers are refused, whatever their value.
+    """
     if isinstance(value, sp.Basic):
+        if not isinstance(value, sp.Expr):
+            raise ParameterError(name, f"must be a number, got {value!r} ({fix})")
+        if value.free_symbols:
+            if not symbolic:
+                raise ParameterError(name, f"must be a number here, got the expression "
+                                           f"{value} ({fix}; substitute a value)")
+            if value.is_positive:
+                return
+            raise ParameterError(name, f"the symbol must be declared positive ({fix})")
         if not (value.is_positive and value.is_finite):
             raise ParameterError(name, f"must be a finite number > 0, got {value!r} ({fix})")
         return
     require_number(name, value, fix)
+
+
+def _matrix(name, M):
+    """``M`` as a sympy Matrix (sympy input) or a real numpy array; ParameterError naming
+    ``name`` unless it is a 2-D matrix of finite real numbers (or sympy expressions)."""
+    if isinstance(M, sp.MatrixBase):
+        for entry in M:
+            if (not isinstance(entry, sp.Expr) or entry.has(sp.nan, sp.zoo, sp.oo, -sp.oo)
+                    or entry.is_extended_real is False):
+                raise ParameterError(name, f"entries must be finite real numbers or "
+                                           f"expressions, got {entry!r}")
+        return M
+    if M is None or isinstance(M, str | bytes):
+        raise ParameterError(name, f"must be a 2-D matrix (numpy array or sympy Matrix), "
+                                   f"got {M!r}")
+    try:
+        array = np.asarray(M)
+    except (TypeError, ValueError) as error:
+        raise ParameterError(name, f"must be a 2-D matrix with rows of equal length, got "
+                                   f"{M!r}") from error
+    if array.dtype.kind == "O":
+        if any(isinstance(entry, sp.Basic) for entry in array.flat):
+            raise ParameterError(name, "holds sympy entries: pass a sympy Matrix")
+        try:
+            array = array.astype(float)
+        except (TypeError, ValueError) as error:
+            raise ParameterError(name, f"entries must be real numbers, got {M!r}") from error
+    if array.dtype.kind not in "iuf":
+        raise ParameterError(name, f"entries must be real numbers, got dtype {array.dtype} "
+                                   "(booleans, complex numbers and strings are refused)")
+    if array.ndim != 2:
+        raise ParameterError(name, f"must be a 2-D matrix, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(name, "entries must be finite, got NaN or inf")
+    return array
 
 
 def _require_order(name, value, least):
@@ -63,12 +110,30 @@ def stabilised_chain(m, gains):
 
     ``gains = [K_1, …, K_{k+1}]``; all zero gives :func:`trivial_system`. Integer
     gains give integer matrices, which the symbolic analysis keeps exact.
+
+    Raises
+    ------
+    ParameterError
+        ``m`` not a whole number >= 1; ``gains`` not a sequence of shape (k+1,),
+        k+1 >= 1, of finite real numbers (int or float; booleans refused).
     """
     _require_order("m", m, 1)
-    if len(gains) < 1:
-        raise ParameterError("gains", "give k+1 >= 1 gains K_1 … K_{k+1}")
-    order = len(gains)
+    fix = "give k+1 >= 1 real gains K_1 … K_{k+1}, a list or a 1-D array"
+    try:
+        ndim = np.ndim(gains)
+    except ValueError as error:
+        raise ParameterError("gains", f"must have shape (k+1,), got {gains!r} ({fix})") from error
+    if gains is None or isinstance(gains, str | bytes) or ndim != 1:
+        raise ParameterError("gains", f"must have shape (k+1,), got {gains!r} ({fix})")
+    if any(isinstance(gain, bool | np.bool_) for gain in gains):
+        raise ParameterError("gains", f"must be numbers, not booleans, got {gains!r} ({fix})")
     gains = np.asarray(gains)
+    if gains.size < 1:
+        raise ParameterError("gains", f"must have shape (k+1,) with k+1 >= 1, got [] ({fix})")
+    if gains.dtype.kind not in "iuf" or not np.all(np.isfinite(gains)):
+        raise ParameterError("gains", f"must be finite real numbers (int or float), got "
+                                      f"{gains.tolist()!r} ({fix})")
+    order = len(gains)
     companion = np.diag(np.ones(order - 1, dtype=gains.dtype), 1)
     companion[-1, :] = -gains
     eye = np.eye(m, dtype=int)
@@ -78,23 +143,29 @@ def stabilised_chain(m, gains):
     return A, B, C
 
 
-def _check_shapes(A, B, C):
-    A, B, C = (np.asarray(M) if not _is_symbolic(M) else M for M in (A, B, C))
-    for name, M in (("A", A), ("B", B), ("C", C)):
-        if len(M.shape) != 2:
-            raise ParameterError(name, f"must be a 2-D matrix, got shape {M.shape}")
+def _state_input(A, B):
+    """``(A, B)`` checked by :func:`_matrix`, with A square (n, n) and B of shape (n, m)."""
+    A, B = _matrix("A", A), _matrix("B", B)
     n = A.shape[0]
     if A.shape != (n, n):
-        raise ParameterError("A", f"must be square, got shape {A.shape}")
-    if B.shape[0] != n:
-        raise ParameterError("B", f"must have {n} rows like A, got shape {B.shape}")
-    m = B.shape[1]
+        raise ParameterError("A", f"must be square, shape (n, n), got shape {A.shape}")
+    if B.shape[0] != n or B.shape[1] < 1:
+        raise ParameterError("B", f"must have shape ({n}, m), m >= 1, with {n} rows like A, "
+                                  f"got shape {B.shape}")
+    return A, B
+
+
+def _plant(A, B, C):
+    """``(A, B, C, n, m)``: the plant checked by :func:`_matrix`, C of shape (m, n)."""
+    A, B = _state_input(A, B)
+    C = _matrix("C", C)
+    n, m = B.shape
     if C.shape != (m, n):
         raise ParameterError(
             "C", f"must have shape ({m}, {n}): as many outputs as inputs (B has {m} columns) "
             f"and as many columns as A, got shape {C.shape}"
         )
-    return n, m
+    return A, B, C, n, m
 
 
 def predictor_matrices(A, B, T):
@@ -102,10 +173,15 @@ def predictor_matrices(A, B, T):
 
     The block exponential (Van Loan) needs no inverse of ``A``, so singular ``A``
     (every integrator chain) is fine.
+
+    Raises
+    ------
+    ParameterError
+        ``A`` not a finite real (n, n) matrix, ``B`` not (n, m); ``T`` not a finite
+        number > 0 or a positive symbol.
     """
     _require_positive("T", T, "the prediction horizon must be positive")
-    if not _is_symbolic(A, B, T):
-        A, B = np.asarray(A), np.asarray(B)
+    A, B = _state_input(A, B)
     n, m = B.shape
     if _is_symbolic(A, B, T):
         block = sp.zeros(n + m, n + m)
@@ -126,26 +202,67 @@ class LinearNR:
     ``alpha`` is the speedup, ``T`` the prediction horizon. The predictor integrates
     the plant with ``u`` frozen over ``[t, t+T]``:
     ``ŷ(t+T) = C e^{AT} x + (C ∫_0^T e^{Aτ} dτ B) u``.
+
+    Parameters
+    ----------
+    A, B, C : array_like or sympy.Matrix, shapes (n, n), (n, m), (m, n)
+        The plant; finite real entries (or sympy expressions).
+    alpha : float or sympy expression
+        The speedup α > 0 [1/s] (a number, or a symbol declared positive).
+    T : float or sympy expression
+        The prediction horizon T > 0 [s] (a number, or a symbol declared positive).
+
+    Raises
+    ------
+    ParameterError
+        A bad argument, named: bool, string, None, complex, NaN or inf, a misshapen
+        matrix, a symbol not declared positive; ``C`` when the gain
+        G = C ∫_0^T e^{Aτ} dτ B is singular (to working precision, for numbers);
+        ``T`` when e^{AT} overflows.
     """
 
     def __init__(self, A, B, C, alpha, T):
         _require_positive("alpha", alpha, "the speedup must be positive; the paper takes alpha > 1")
-        _check_shapes(A, B, C)
+        A, B, C, _, _ = _plant(A, B, C)
+        _require_positive("T", T, "the prediction horizon must be positive")
         self.A, self.B, self.C = (
             (sp.Matrix(M) for M in (A, B, C)) if _is_symbolic(A, B, C, alpha, T)
             else (np.asarray(M, dtype=float) for M in (A, B, C))
         )
         self.alpha, self.T = alpha, T
         exponential, integral = predictor_matrices(self.A, self.B, T)
-        self.free_response = self.C @ exponential if not self.symbolic else self.C * exponential
-        self.input_gain = self.C @ integral if not self.symbolic else sp.simplify(self.C * integral)
-        singular = (self.input_gain.det() == 0 if self.symbolic
-                    else np.linalg.cond(self.input_gain) > 1e12)
+        if self.symbolic:
+            self.free_response = self.C * exponential
+            self.input_gain = sp.simplify(self.C * integral)
+            singular = self.input_gain.det() == 0
+        else:
+            if not (np.all(np.isfinite(exponential)) and np.all(np.isfinite(integral))):
+                raise ParameterError("T", f"e^{{AT}} overflows at T = {T!r}: shorten the "
+                                          "horizon T (or scale A down)")
+            self.free_response = self.C @ exponential
+            self.input_gain = self.C @ integral
+            singular = self._numerically_singular(integral)
         if singular:
             raise ParameterError(
-                "C", "C ∫_0^T e^{Aτ} dτ B is singular: the input does not reach the output "
-                "within the horizon T; choose another output C or horizon T"
+                "C", "C ∫_0^T e^{Aτ} dτ B is singular (to working precision for numbers): "
+                "the input does not reach the output within the horizon T; choose another "
+                "output C or horizon T"
             )
+
+    def _numerically_singular(self, integral):
+        """True when G = C ∫e^{Aτ}dτ B cannot be inverted in floating point.
+
+        G is refused when its condition number exceeds 1e12, when its smallest singular
+        value is below the rounding error of the product C · ∫e^{Aτ}dτ B (n u ‖|C| |∫B|‖,
+        u the unit roundoff: G is then cancellation noise, whatever its condition
+        number), or when its inverse overflows.
+        """
+        singular_values = np.linalg.svd(self.input_gain, compute_uv=False)
+        smallest, largest = singular_values.min(), singular_values.max()
+        rounding = (self.C.shape[1] * np.finfo(float).eps
+                    * np.linalg.norm(np.abs(self.C) @ np.abs(integral), 2))
+        return bool(smallest <= rounding or largest > 1e12 * smallest
+                    or smallest < 1 / np.finfo(float).max)
 
     @property
     def symbolic(self):
@@ -244,7 +361,15 @@ def characteristic_polynomial(A, B, C, T=symbols.T):
     number) is analysed exactly with sympy's exponential of ``A``. With a float ``T``
     and numeric matrices, e^{AT} is computed in floating point and M, affine in α, is
     taken exactly at those numbers: the analysis is exact on the rounded loop.
+
+    Raises
+    ------
+    ParameterError
+        A bad matrix (see :class:`LinearNR`) or ``T`` not a number > 0 or a positive
+        symbol.
     """
+    _require_positive("T", T, "the prediction horizon must be positive")
+    A, B, C, _, _ = _plant(A, B, C)
     if _is_symbolic(A, B, C, T):
         exact = (sp.Matrix(M).applyfunc(_exact) for M in (A, B, C))
         M = augmented_matrix(*exact, symbols.alpha, T)
@@ -268,7 +393,18 @@ def p_alpha(m, k):
 
 
 def p_terms(p_alpha_poly, m):
-    """``[P_0, …, P_m]``: P_i(s) is the coefficient of α^(m-i) in P_α(s) (§II-A)."""
+    """``[P_0, …, P_m]``: P_i(s) is the coefficient of α^(m-i) in P_α(s) (§II-A).
+
+    Raises
+    ------
+    ParameterError
+        ``p_alpha_poly`` not a sympy expression or ``Poly``; ``m`` not a whole number
+        >= 1 or below the degree of P_α in α.
+    """
+    if not isinstance(p_alpha_poly, sp.Poly | sp.Expr):
+        raise ParameterError("p_alpha_poly", f"must be a sympy expression or Poly in s and "
+                                             f"alpha, got {p_alpha_poly!r}")
+    _require_order("m", m, 1)
     expression = sp.expand(p_alpha_poly.as_expr() if isinstance(p_alpha_poly, sp.Poly)
                            else p_alpha_poly)
     in_alpha = sp.Poly(expression, symbols.alpha)
@@ -279,10 +415,23 @@ def p_terms(p_alpha_poly, m):
 
 
 def q_polynomial(p_alpha_poly, m, n):
-    """Q(s) = s^(-n) Σ_i P̃_i(s), P̃_i the highest-degree term of P_i (§II-A)."""
+    """Q(s) = s^(-n) Σ_i P̃_i(s), P̃_i the highest-degree term of P_i (§II-A).
+
+    Raises
+    ------
+    ParameterError
+        ``m`` as in :func:`p_terms`; ``n`` (the plant's state dimension) not a whole
+        number >= 1, or larger than the lowest degree of Σ_i P̃_i, so that s^(-n) Σ_i P̃_i
+        is not a polynomial.
+    """
+    _require_order("n", n, 1)
     leading = [P.LT() for P in p_terms(p_alpha_poly, m) if not P.is_zero]
     total = sum(sp.Integer(c) * s ** d[0] if c.is_Integer else c * s ** d[0]
                 for d, c in leading)
+    lowest = min((d[0] for d in sp.Poly(total, s).monoms()), default=0)
+    if n > lowest:
+        raise ParameterError("n", f"must be the plant's state dimension: s^{n} does not "
+                                  f"divide Σ P̃_i = {total}, whose lowest degree is {lowest}")
     return sp.Poly(sp.cancel(total / s**n), s)
 
 
@@ -290,8 +439,15 @@ def sufficient_condition(A, B, C, T):
     """Theorem (suff-conds): True when P_0 and Q are Hurwitz, so the loop is α-stable.
 
     ``T`` must be a number: the condition is checked exactly on P_0 and Q.
+
+    Raises
+    ------
+    ParameterError
+        A bad matrix (see :class:`LinearNR`); ``T`` not a finite number > 0 (a symbol
+        included).
     """
-    n, m = _check_shapes(A, B, C)
+    _require_positive("T", T, "the prediction horizon must be positive", symbolic=False)
+    A, B, C, n, m = _plant(A, B, C)
     poly = characteristic_polynomial(A, B, C, T)
     P_0 = p_terms(poly, m)[0]
     return bool(is_hurwitz(P_0) and is_hurwitz(q_polynomial(poly, m, n)))
@@ -318,6 +474,12 @@ def alpha_threshold(k, T):
     ``math.inf`` when no such α exists (k >= 4). Hurwitz-ness depends on α T only
     (substitute s = σ/T), so the threshold is β_k / T with an exact β_k; a symbolic
     ``T`` gives the sympy expression ``β_k / T`` (``oo`` for k >= 4).
+
+    Raises
+    ------
+    ParameterError
+        ``k`` not a whole number >= 0; ``T`` not a finite number > 0 or a positive
+        symbol.
     """
     _require_order("k", k, 0)
     _require_positive("T", T, "the prediction horizon must be positive")

@@ -1,4 +1,11 @@
-"""Hurwitz tests: the Routh table (exact) and the Hurwitz determinants (symbolic)."""
+"""Hurwitz tests: the Routh table (exact) and the Hurwitz determinants (symbolic).
+
+A bad polynomial (not a polynomial, coefficients NaN, inf, boolean or None, degree 0)
+raises :class:`flatnr.ParameterError` naming ``poly``.
+"""
+
+import cmath
+import math
 
 import mpmath
 import numpy as np
@@ -7,20 +14,65 @@ import sympy as sp
 from .errors import ParameterError
 from .symbols import s
 
+_FORMS = ("a sympy expression in s, a sympy Poly in one variable, or a sequence of "
+          "coefficients, highest degree first")
+
+
+def _coefficient(c):
+    """One coefficient as a sympy number or expression (a float as the rational it is).
+
+    Raises ParameterError("poly") for booleans, None, strings, NaN, inf and anything
+    that is neither a number nor a sympy expression.
+    """
+    if isinstance(c, bool | np.bool_):
+        raise ParameterError("poly", f"coefficients must be numbers, not booleans, got {c!r}")
+    if isinstance(c, int | np.integer):
+        return sp.Integer(int(c))
+    if isinstance(c, float | np.floating):
+        if not math.isfinite(c):
+            raise ParameterError("poly", f"coefficients must be finite, got {c!r}")
+        return sp.Rational(*float(c).as_integer_ratio())
+    if isinstance(c, complex | np.complexfloating):
+        if not cmath.isfinite(c):
+            raise ParameterError("poly", f"coefficients must be finite, got {c!r}")
+        return sp.sympify(complex(c))
+    if isinstance(c, sp.Expr):
+        if c.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+            raise ParameterError("poly", f"coefficients must be finite, got {c}")
+        return c
+    raise ParameterError("poly", f"coefficients must be numbers or sympy expressions, got "
+                                 f"{c!r} ({_FORMS})")
+
 
 def coefficients(poly):
     """Coefficients of ``poly``, highest degree first, as sympy numbers or expressions.
 
-    ``poly`` is a sympy expression in ``s``, a ``sympy.Poly`` or a sequence of
-    coefficients (highest degree first).
+    Parameters
+    ----------
+    poly : sympy expression, sympy.Poly or sequence
+        A polynomial in ``s``, a ``Poly`` in one variable or a sequence (list, tuple,
+        1-D array) of coefficients, highest degree first; finite numbers or sympy
+        expressions, of degree >= 1 once leading zeros are dropped.
+
+    Raises
+    ------
+    ParameterError
+        ``poly`` of none of these forms, a coefficient that is a boolean, None, a
+        string, NaN or inf, or degree 0.
     """
-    if isinstance(poly, sp.Poly):
-        coeffs = poly.all_coeffs()
-    elif isinstance(poly, sp.Basic):
-        coeffs = sp.Poly(sp.expand(poly), s).all_coeffs()
+    if isinstance(poly, sp.Poly | sp.Expr):
+        try:
+            coeffs = (poly if isinstance(poly, sp.Poly)
+                      else sp.Poly(sp.expand(poly), s)).all_coeffs()
+        except sp.PolynomialError as error:
+            raise ParameterError("poly", f"must be a polynomial in one variable, got {poly} "
+                                         f"({_FORMS})") from error
+    elif isinstance(poly, list | tuple) or isinstance(poly, np.ndarray) and poly.ndim == 1:
+        coeffs = list(poly)
     else:
-        coeffs = [sp.Rational(*c.as_integer_ratio()) if isinstance(c, float) else sp.sympify(c)
-                  for c in poly]
+        shape = f" of shape {poly.shape}" if isinstance(poly, np.ndarray) else ""
+        raise ParameterError("poly", f"must be {_FORMS}, got {poly!r}{shape}")
+    coeffs = [_coefficient(c) for c in coeffs]
     while coeffs and coeffs[0] == 0:
         coeffs = coeffs[1:]
     if len(coeffs) < 2:

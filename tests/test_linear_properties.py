@@ -1,10 +1,10 @@
 """Property tests (hypothesis) of the linear analysis: flatnr.linear and flatnr.routh.
 
 Every oracle is independent of the code under test: numpy determinants, eigenvalues
-and roots, polynomials built exactly from chosen roots, scipy's solve_ivp. Failures
-that hypothesis found in the library are kept as explicit examples at the end of the
-file, marked ``xfail(strict=True)`` with the input, the expected and the observed
-behaviour.
+and roots, polynomials built exactly from chosen roots, scipy's solve_ivp. The last
+part checks that bad arguments (non-finite, non-positive, bool, string, None, complex,
+misshapen, symbolic where a number is needed) raise flatnr.ParameterError naming the
+argument; the minimal examples hypothesis found are kept as explicit cases.
 """
 
 import math
@@ -323,9 +323,6 @@ STRATEGY = {"m": bad_order, "k": bad_order, "alpha": bad_positive, "T": bad_posi
             "A": bad_matrix}
 
 
-@pytest.mark.xfail(strict=True, reason="flatnr.linear raises plain ValueError (or TypeError, "
-                   "or nothing) for bad arguments, never ParameterError: e.g. "
-                   "trivial_system(0, 1) raises ValueError('m must be an integer >= 1, got 0')")
 @settings(max_examples=60, deadline=None, database=None, derandomize=True,
           report_multiple_bugs=False)
 @given(call=st.sampled_from(sorted(CALLS)), data=st.data())
@@ -338,8 +335,6 @@ def test_bad_arguments_raise_parameter_error(call, data):
     assert caught.value.parameter == call[1]
 
 
-@pytest.mark.xfail(strict=True, reason="flatnr.routh raises plain ValueError, OverflowError, "
-                   "TypeError or AttributeError for bad polynomials, never ParameterError")
 @settings(max_examples=30, deadline=None, database=None, derandomize=True,
           report_multiple_bugs=False)
 @given(function=st.sampled_from(["is_hurwitz", "routh_table", "hurwitz_determinants"]),
@@ -353,114 +348,138 @@ def test_bad_polynomials_raise_parameter_error(function, poly):
 
 
 # ---------------------------------------------------------------------------
-# failing examples found in the library, kept explicit
+# the minimal examples of the two properties, kept explicit
 #
-# Each case: the call, the parameter a ParameterError should name, and what the library
-# does instead (the reason of its strict xfail).
+# Each case: the call and the parameter its ParameterError must name.
 
 
-def case(call, parameter, got, name):
-    return pytest.param(call, parameter, id=name,
-                        marks=pytest.mark.xfail(strict=True, reason=f"got {got}"))
+def case(call, parameter, name):
+    return pytest.param(call, parameter, id=name)
 
 
+CHAIN_P_ALPHA = flatnr.p_alpha(1, 1)          # s^3 + α s^2 + 2α/T s + 2α/T^2, n = 2
 BAD_ARGUMENT_CASES = [
-    # ValueError that names the parameter, but not a ParameterError (no .parameter)
-    case(lambda: flatnr.trivial_system(0, 1), "m",
-         "ValueError('m must be an integer >= 1, got 0')", "trivial_system(m=0)"),
-    case(lambda: flatnr.p_alpha(1, -1), "k",
-         "ValueError('k must be an integer >= 0, got -1')", "p_alpha(k=-1)"),
-    case(lambda: flatnr.LinearNR(*PLANT, -1.0, 1.0), "alpha",
-         "ValueError('alpha must be a finite number > 0, got -1.0 (...)')",
-         "LinearNR(alpha=-1)"),
-    case(lambda: flatnr.LinearNR(*PLANT, 1.0, math.nan), "T",
-         "ValueError('T must be a finite number > 0, got nan (...)')", "LinearNR(T=nan)"),
-    case(lambda: flatnr.LinearNR(np.zeros((2, 3)), *PLANT[1:], 1.0, 1.0), "A",
-         "ValueError('A must be square, got shape (2, 3)')", "LinearNR(A 2x3)"),
-    case(lambda: flatnr.alpha_threshold(1, 0.0), "T",
-         "ValueError('T must be a finite number > 0, got 0.0 (...)')", "alpha_threshold(T=0)"),
-    case(lambda: flatnr.is_hurwitz([3]), "poly",
-         "ValueError('poly: needs degree >= 1 (...)')", "is_hurwitz([3])"),
-    # accepted without any error
-    case(lambda: flatnr.LinearNR(*PLANT, True, 1.0), "alpha",
-         "no error: True is taken as alpha = 1", "LinearNR(alpha=True)"),
-    case(lambda: flatnr.LinearNR(*PLANT, "2", 1.0), "alpha",
-         "no error: float('2') passes the check and the string '2' is stored as alpha",
-         "LinearNR(alpha='2')"),
-    case(lambda: flatnr.LinearNR(*PLANT, 1.0, "1"), "T",
-         "no error: the string '1' passes as T = 1", "LinearNR(T='1')"),
-    case(lambda: flatnr.predictor_matrices(*PLANT[:2], True), "T",
-         "no error: True is taken as T = 1", "predictor_matrices(T=True)"),
-    case(lambda: flatnr.sufficient_condition(*PLANT, "1"), "T",
-         "no error: returns True for T = '1'", "sufficient_condition(T='1')"),
-    case(lambda: flatnr.alpha_threshold(True, 1.0), "k",
-         "no error: returns 1.0, the threshold of k = 1", "alpha_threshold(k=True)"),
-    case(lambda: flatnr.alpha_threshold(1, True), "T",
-         "no error: returns 1.0, the threshold at T = 1", "alpha_threshold(T=True)"),
-    case(lambda: flatnr.trivial_system(1, False), "k",
-         "no error: returns the k = 0 chain", "trivial_system(k=False)"),
-    case(lambda: flatnr.stabilised_chain(1, [math.nan, 1.0]), "gains",
-         "no error: A contains nan", "stabilised_chain(gains=[nan, 1])"),
-    case(lambda: flatnr.q_polynomial(flatnr.p_alpha(1, 1), 1, -1), "n",
-         "no error: returns Poly(s**4 + s**3)", "q_polynomial(n=-1)"),
-    # an error of another kind, whose message does not name the parameter
-    case(lambda: flatnr.trivial_system(True, 1), "m",
-         "TypeError('an integer is required') from numpy", "trivial_system(m=True)"),
-    case(lambda: flatnr.p_alpha(True, 1), "m",
-         "TypeError(\"unsupported operand type(s) for ** or pow(): 'Add' and 'bool'\")",
-         "p_alpha(m=True)"),
-    case(lambda: flatnr.LinearNR(*PLANT, None, 1.0), "alpha",
-         "TypeError('float() argument must be a string or a real number, not NoneType')",
-         "LinearNR(alpha=None)"),
-    case(lambda: flatnr.LinearNR(*PLANT, "fast", 1.0), "alpha",
-         "ValueError(\"could not convert string to float: 'fast'\")", "LinearNR(alpha='fast')"),
-    case(lambda: flatnr.LinearNR(*PLANT, 1.0, 1j), "T",
-         "TypeError('float() argument must be a string or a real number, not complex')",
-         "LinearNR(T=1j)"),
+    # out of range
+    case(lambda: flatnr.trivial_system(0, 1), "m", "trivial_system(m=0)"),
+    case(lambda: flatnr.p_alpha(1, -1), "k", "p_alpha(k=-1)"),
+    case(lambda: flatnr.LinearNR(*PLANT, -1.0, 1.0), "alpha", "LinearNR(alpha=-1)"),
+    case(lambda: flatnr.LinearNR(*PLANT, 1.0, math.nan), "T", "LinearNR(T=nan)"),
+    case(lambda: flatnr.alpha_threshold(1, 0.0), "T", "alpha_threshold(T=0)"),
+    case(lambda: flatnr.q_polynomial(CHAIN_P_ALPHA, 1, -1), "n", "q_polynomial(n=-1)"),
+    case(lambda: flatnr.q_polynomial(CHAIN_P_ALPHA, 1, 5), "n", "q_polynomial(n=5)"),
+    case(lambda: flatnr.p_terms(CHAIN_P_ALPHA, 0), "m", "p_terms(m=0)"),
+    # booleans are not numbers: True is not 1, False is not 0
+    case(lambda: flatnr.LinearNR(*PLANT, True, 1.0), "alpha", "LinearNR(alpha=True)"),
+    case(lambda: flatnr.predictor_matrices(*PLANT[:2], True), "T", "predictor_matrices(T=True)"),
+    case(lambda: flatnr.alpha_threshold(True, 1.0), "k", "alpha_threshold(k=True)"),
+    case(lambda: flatnr.alpha_threshold(1, True), "T", "alpha_threshold(T=True)"),
+    case(lambda: flatnr.trivial_system(1, False), "k", "trivial_system(k=False)"),
+    case(lambda: flatnr.trivial_system(True, 1), "m", "trivial_system(m=True)"),
+    case(lambda: flatnr.p_alpha(True, 1), "m", "p_alpha(m=True)"),
+    case(lambda: flatnr.q_polynomial(CHAIN_P_ALPHA, 1, True), "n", "q_polynomial(n=True)"),
+    case(lambda: flatnr.LinearNR(*PLANT, sp.true, 1.0), "alpha", "LinearNR(alpha=sympy.true)"),
+    case(lambda: flatnr.stabilised_chain(1, [True, 1]), "gains",
+         "stabilised_chain(gains=[True, 1])"),
+    case(lambda: flatnr.LinearNR(np.eye(2, dtype=bool), *PLANT[1:], 1.0, 1.0), "A",
+         "LinearNR(A bool)"),
+    # strings are not numbers, even when float() reads them
+    case(lambda: flatnr.LinearNR(*PLANT, "2", 1.0), "alpha", "LinearNR(alpha='2')"),
+    case(lambda: flatnr.LinearNR(*PLANT, "fast", 1.0), "alpha", "LinearNR(alpha='fast')"),
+    case(lambda: flatnr.LinearNR(*PLANT, 1.0, "1"), "T", "LinearNR(T='1')"),
+    case(lambda: flatnr.sufficient_condition(*PLANT, "1"), "T", "sufficient_condition(T='1')"),
+    case(lambda: flatnr.characteristic_polynomial(*PLANT, "1"), "T",
+         "characteristic_polynomial(T='1')"),
+    case(lambda: flatnr.p_terms("s + alpha", 1), "p_alpha_poly", "p_terms(p_alpha_poly=str)"),
+    # None, complex, and orders that are not whole numbers
+    case(lambda: flatnr.LinearNR(*PLANT, None, 1.0), "alpha", "LinearNR(alpha=None)"),
+    case(lambda: flatnr.LinearNR(*PLANT, 1.0, 1j), "T", "LinearNR(T=1j)"),
+    case(lambda: flatnr.LinearNR(*PLANT, 1.0, sp.I), "T", "LinearNR(T=sympy.I)"),
+    case(lambda: flatnr.p_terms(CHAIN_P_ALPHA, 1.5), "m", "p_terms(m=1.5)"),
+    case(lambda: flatnr.q_polynomial(CHAIN_P_ALPHA, 1, 2.0), "n", "q_polynomial(n=2.0)"),
+    case(lambda: flatnr.stabilised_chain(1, None), "gains", "stabilised_chain(None)"),
+    case(lambda: flatnr.stabilised_chain(1, [1j, 1]), "gains", "stabilised_chain(gains=[1j, 1])"),
+    # NaN and inf in matrices and gains
     case(lambda: flatnr.LinearNR(np.full((2, 2), np.nan), *PLANT[1:], 1.0, 1.0), "A",
-         "numpy.linalg.LinAlgError('SVD did not converge')", "LinearNR(A=nan)"),
+         "LinearNR(A=nan)"),
+    case(lambda: flatnr.LinearNR(PLANT[0], np.array([[0.0], [np.inf]]), PLANT[2], 1.0, 1.0),
+         "B", "LinearNR(B=inf)"),
+    case(lambda: flatnr.sufficient_condition(*PLANT[:2], np.array([[np.nan, 0.0]]), 1.0), "C",
+         "sufficient_condition(C=nan)"),
+    case(lambda: flatnr.characteristic_polynomial(sp.Matrix([[0, sp.oo], [0, 0]]), *PLANT[1:]),
+         "A", "characteristic_polynomial(A=sympy oo)"),
+    case(lambda: flatnr.LinearNR(PLANT[0] + 1j, *PLANT[1:], 1.0, 1.0), "A", "LinearNR(A complex)"),
+    case(lambda: flatnr.stabilised_chain(1, [math.nan, 1.0]), "gains",
+         "stabilised_chain(gains=[nan, 1])"),
+    # wrong shapes
+    case(lambda: flatnr.LinearNR(np.zeros((2, 3)), *PLANT[1:], 1.0, 1.0), "A", "LinearNR(A 2x3)"),
+    case(lambda: flatnr.LinearNR([[1, 2], [3]], *PLANT[1:], 1.0, 1.0), "A", "LinearNR(A ragged)"),
     case(lambda: flatnr.predictor_matrices(PLANT[0], np.ones((3, 1)), 1.0), "B",
-         "ValueError('could not broadcast input array from shape (2,2) into shape (3,3)')",
          "predictor_matrices(B 3x1)"),
-    case(lambda: flatnr.stabilised_chain(1, None), "gains",
-         "TypeError(\"object of type 'NoneType' has no len()\")", "stabilised_chain(None)"),
-    case(lambda: flatnr.stabilised_chain(1, [[1, 2]]), "gains",
-         "ValueError('could not broadcast input array from shape (2,) into shape (1,)')",
-         "stabilised_chain(gains=[[1, 2]])"),
-    case(lambda: flatnr.p_terms(flatnr.p_alpha(1, 1), 1.5), "m",
-         "TypeError(\"'float' object cannot be interpreted as an integer\")",
-         "p_terms(m=1.5)"),
-    case(lambda: flatnr.q_polynomial(flatnr.p_alpha(1, 1), 1, 5), "n",
-         "sympy PolynomialError('s**(-3) contains an element of the set of generators.')",
-         "q_polynomial(n=5)"),
+    case(lambda: flatnr.characteristic_polynomial(*PLANT[:2], np.ones((1, 3)), 1.0), "C",
+         "characteristic_polynomial(C 1x3)"),
+    case(lambda: flatnr.stabilised_chain(1, [[1, 2]]), "gains", "stabilised_chain(gains=[[1, 2]])"),
+    case(lambda: flatnr.stabilised_chain(1, [[1, 2], [3]]), "gains",
+         "stabilised_chain(gains ragged)"),
+    # a symbol where a number is needed
     case(lambda: flatnr.sufficient_condition(*PLANT, flatnr.T), "T",
-         "ValueError('poly: coefficients contain symbols; ...'): names poly, not T",
          "sufficient_condition(T=symbol)"),
-    case(lambda: flatnr.is_hurwitz([1, math.inf, 1]), "poly",
-         "OverflowError('cannot convert Infinity to integer ratio')", "is_hurwitz(inf)"),
-    case(lambda: flatnr.is_hurwitz([1, math.nan, 1]), "poly",
-         "ValueError('cannot convert NaN to integer ratio')", "is_hurwitz(nan)"),
-    case(lambda: flatnr.is_hurwitz([True, True]), "poly",
-         "AttributeError(\"'BooleanTrue' object has no attribute 'evalf'\")",
-         "is_hurwitz([True, True])"),
-    case(lambda: flatnr.is_hurwitz(None), "poly",
-         "TypeError(\"'NoneType' object is not iterable\")", "is_hurwitz(None)"),
+    case(lambda: flatnr.LinearNR(*PLANT, 1.0, sp.Symbol("t")), "T",
+         "LinearNR(T=symbol not declared positive)"),
+    # bad polynomials
+    case(lambda: flatnr.is_hurwitz([3]), "poly", "is_hurwitz([3])"),
+    case(lambda: flatnr.is_hurwitz([1, math.inf, 1]), "poly", "is_hurwitz(inf)"),
+    case(lambda: flatnr.is_hurwitz([1, math.nan, 1]), "poly", "is_hurwitz(nan)"),
+    case(lambda: flatnr.is_hurwitz([True, True]), "poly", "is_hurwitz([True, True])"),
+    case(lambda: flatnr.is_hurwitz(None), "poly", "is_hurwitz(None)"),
+    case(lambda: flatnr.is_hurwitz([1, None]), "poly", "is_hurwitz([1, None])"),
+    case(lambda: flatnr.routh_table(flatnr.s + sp.nan), "poly", "routh_table(s + nan)"),
+    case(lambda: flatnr.hurwitz_determinants(1 / flatnr.s), "poly", "hurwitz_determinants(1/s)"),
+    case(lambda: flatnr.hurwitz_determinants(np.ones((2, 2))), "poly",
+         "hurwitz_determinants(2x2 array)"),
 ]
 
 
 @pytest.mark.parametrize("call, parameter", BAD_ARGUMENT_CASES)
 def test_bad_argument_examples(call, parameter):
-    """The minimal failing examples of the two properties above, one by one."""
+    """Each bad argument raises flatnr.ParameterError naming it."""
     with pytest.raises(ParameterError) as caught:
         call()
     assert caught.value.parameter == parameter
 
 
-@pytest.mark.xfail(strict=True, reason="got no error: the singularity test cond(G) > 1e12 is "
-                   "scale-free, so a 1x1 gain G = 2.2e-311 passes and u_dot(0, 0, 1) = [inf]")
 def test_gain_too_small_to_invert_is_refused():
     """A gain G = C ∫e^{Aτ}dτ B whose inverse overflows is singular to working precision:
-    LinearNR must refuse it, as it refuses G = 0 (found with the predictor property)."""
-    with pytest.raises(ValueError, match="singular"):
-        flatnr.LinearNR(np.zeros((1, 1)), np.ones((1, 1)), np.full((1, 1), 2.2250738585e-311),
-                        1.0, 1.0)
+    LinearNR must refuse it, as it refuses G = 0 (found with the predictor property).
+    Here cond(G) = 1, so a condition-number test alone lets it through."""
+    gain = 2.2250738585e-311
+    with np.errstate(over="ignore"):
+        assert np.isinf(1 / np.float64(gain))
+    with pytest.raises(ParameterError, match="singular") as caught:
+        flatnr.LinearNR(np.zeros((1, 1)), np.ones((1, 1)), np.full((1, 1), gain), 1.0, 1.0)
+    assert caught.value.parameter == "C"
+
+
+def test_gain_of_cancellation_noise_is_refused():
+    """A 1x1 gain that is only the rounding error of C ∫e^{Aτ}dτ B is singular to working
+    precision: A = 0, T = 1, B = [0.1 + 0.2, -0.3]ᵀ, C = [1, 1], so G = 0.1 + 0.2 - 0.3,
+    0 in exact arithmetic and 5.6e-17 in floating point (cond(G) = 1)."""
+    B = np.array([[0.1 + 0.2], [-0.3]])
+    C = np.ones((1, 2))
+    assert 0 < (C @ B)[0, 0] < 1e-16
+    with pytest.raises(ParameterError, match="singular") as caught:
+        flatnr.LinearNR(np.zeros((2, 2)), B, C, 1.0, 1.0)
+    assert caught.value.parameter == "C"
+
+
+@settings(max_examples=20, deadline=None, database=None)
+@given(k=st.integers(0, 5), horizon=st.floats(1e-3, 1e-1), scale=st.floats(1e-150, 1e150))
+def test_small_but_exact_gains_are_kept(k, horizon, scale):
+    """The chain's gain G = T^{k+1}/(k+1)!·scale is tiny for short horizons, but exact (C
+    selects one entry, no cancellation): LinearNR keeps it and G u̇ = α e holds."""
+    A, B, C = flatnr.trivial_system(1, k)
+    nr = flatnr.LinearNR(A, B * scale, C, 2.0, horizon)
+    expected = horizon ** (k + 1) / math.factorial(k + 1) * scale
+    assert math.isclose(nr.input_gain[0, 0], expected, rel_tol=1e-9)
+    x = np.zeros(k + 1)
+    np.testing.assert_allclose(nr.input_gain @ nr.u_dot(x, np.zeros(1), np.ones(1)), [2.0],
+                               rtol=1e-9)
