@@ -14,8 +14,8 @@ from numpy.testing import assert_allclose
 
 import flatnr
 from flatnr import bicycle, unicycle
-from flatnr.model import FlatModel
 from flatnr.errors import ParameterError
+from flatnr.model import FlatModel
 from flatnr.symbols import flat_output_derivatives, reference_ahead
 
 L = 2.0
@@ -117,7 +117,8 @@ def test_symbolic_round_trip_and_flatness(model):
     phi = {c: model.parametrisation[c] for c in model.chain.z}
     assert sp.simplify(model.chain.psi.xreplace(phi) - model.chain.w).is_zero_matrix
     chain = flat_output_derivatives(model.chain.m, model.chain.k + 2)
-    moves = [(chain[j][i], chain[j + 1][i]) for j in range(model.chain.k + 2) for i in range(model.chain.m)]
+    moves = [(chain[j][i], chain[j + 1][i]) for j in range(model.chain.k + 2)
+             for i in range(model.chain.m)]
     for state, rate in zip(model.states, model.dynamics, strict=True):
         along_chain = sum(sp.diff(model.parametrisation[state], y) * dy for y, dy in moves)
         substituted = rate.xreplace({c: model.parametrisation[c]
@@ -254,7 +255,8 @@ def test_controllers_act_as_designed(model):
     error = rho - predictor_by_hand(model, z, T)
     gain = math.factorial(model.chain.k + 1) / T ** (model.chain.k + 1)
     w = PSI_BY_HAND[model.name](z)
-    drift = sum(T**i / math.factorial(i) * w[2 * (i + 1):2 * (i + 2)] for i in range(model.chain.k + 1))
+    drift = sum(T**i / math.factorial(i) * w[2 * (i + 1):2 * (i + 2)]
+                for i in range(model.chain.k + 1))
     expected = {"flat": alpha * gain * error, "modified": gain * (alpha * error - drift)}
     for name, nu_dot in expected.items():
         controls = model.numeric.controls(name, z, rho, alpha, T)
@@ -351,7 +353,7 @@ def test_third_model_needs_no_new_controller_code():
     result = flatnr.simulate(model, flatnr.constant([1.0, -2.0]), 4.0, 0.3, t_final=8.0,
                              px0=0.0, py0=0.0, vx0=0.0, vy0=0.0)
     assert result.error[-1] < 1e-6
-    with pytest.raises(ParameterError, match="^controller: the paper prints no closed form") as caught:
+    with pytest.raises(ParameterError, match="^controller: the paper prints no") as caught:
         model.controllers["paper"]
     assert caught.value.parameter == "controller"
 

@@ -146,7 +146,8 @@ def test_flat_law_is_nr_on_the_flat_output(model):
     """Under "flat", y^(k+2) along the declared dynamics is α (k+1)!/T^{k+1} (r(t+T) - ŷ):
     the α that the first line of §IV's ν̇ displays omits (Appendix gain typed in)."""
     law = model.controllers["flat"]
-    rate = model.chain.flag[model.chain.k + 2].xreplace(dict(zip(model.chain.controls, law, strict=True)))
+    chain = model.chain
+    rate = chain.flag[chain.k + 2].xreplace(dict(zip(chain.controls, law, strict=True)))
     nr = alpha * math.factorial(model.chain.k + 1) / T ** (model.chain.k + 1) * (reference_ahead(2)
                                                                       - model.chain.predictor)
     z, rho = random_z(model), RNG.uniform(-10, 10, (2, SAMPLES))
@@ -256,11 +257,11 @@ def test_bicycle_errata_reading_converges(bicycle_errata_reading, reference, bou
 
 def test_printed_forms_fail_in_closed_loop():
     """The literal bicycle form diverges on the sine; the corrected one ("flat") tracks."""
-    model = bicycle.model
+    setting = flatnr.paper.setting("bicycle")
     with pytest.raises(flatnr.TrajectoryError):
-        flatnr.simulate("bicycle", "sine", flatnr.paper.setting(model).alpha, flatnr.paper.setting(model).T, t_final=20.0,
+        flatnr.simulate("bicycle", "sine", setting.alpha, setting.T, t_final=20.0,
                         controller="paper")
-    run = flatnr.simulate("bicycle", "sine", flatnr.paper.setting(model).alpha, flatnr.paper.setting(model).T, t_final=40.0)
+    run = flatnr.simulate("bicycle", "sine", setting.alpha, setting.T, t_final=40.0)
     assert run.error[run.t >= 20.0].max() < 0.01
 
 
