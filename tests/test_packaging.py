@@ -1,6 +1,7 @@
 """A plain ``pip install .`` in a clean virtual environment gives a working flatnr."""
 
 import ast
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -12,11 +13,17 @@ SCRIPT = ("import flatnr; run = flatnr.simulate('bicycle', 'sine', 30.0, 0.8, t_
 
 
 def test_pip_install_in_a_clean_environment(tmp_path):
+    source = tmp_path / "source"
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, source / name)
+    shutil.copytree(ROOT / "flatnr", source / "flatnr",
+                    ignore=shutil.ignore_patterns("__pycache__"))
     environment = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(environment)], check=True)
     python = environment / "bin" / "python"
     subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-                    str(ROOT)], check=True, capture_output=True, cwd=tmp_path)
+                    str(source)], check=True, capture_output=True, cwd=tmp_path)
     result = subprocess.run([str(python), "-c", SCRIPT], check=True, capture_output=True,
                             text=True, cwd=tmp_path,
                             env={"FLATNR_CACHE": str(tmp_path / "cache"), "PATH": "/usr/bin"})
