@@ -276,7 +276,7 @@ def test_bicycle_tracks_the_lane_change(kincar):
     """The flatnr bicycle with python-control's wheelbase (l = 3 m) tracks the planned
     lane change from 0.5 m beside it (paper gains α = 30, T = 0.8 s, until the plan's end
     minus T): its position is within 2 cm of the planned (x, y) of SystemTrajectory.eval
-    after 3 s (1.3 cm is measured), and within 1.5 mm of the other method's run."""
+    after 3 s (1.3 cm is measured), and within 0.5 mm of the Euler run (0.17 mm measured)."""
     trajectory = fs.point_to_point(kincar, DURATION, **LANE_CHANGE,
                                    basis=fs.PolyFamily(6, DURATION))
     reference = reference_from_trajectory(trajectory)
@@ -291,7 +291,7 @@ def test_bicycle_tracks_the_lane_change(kincar):
     assert deviation[0] == pytest.approx(0.5)
     assert deviation[run.t[samples] >= 3.0].max() < 0.02
     assert_allclose(run.error[samples], deviation, atol=1e-10)
-    assert np.abs(runs[1].z[:, :2] - run.z[:, :2]).max() < 1.5e-3
+    assert np.abs(runs[1].z[:, :2] - run.z[:, :2]).max() < 5e-4
 
 
 def test_reference_from_trajectory_refuses_bad_arguments(kincar):
