@@ -17,6 +17,7 @@ its flat chain is ``model.chain``, its controllers ``model.controllers``.
 
 from . import bicycle, paper, tracking_error, unicycle
 from .batch import BatchSummary, simulate_batch
+from .control_systems import reference_from_trajectory, to_nlsys
 from .controllers import CONTROLLERS
 from .errors import ParameterError, TrajectoryError
 from .linear import (
@@ -64,6 +65,7 @@ __all__ = [
     "paper",
     "predictor_matrices",
     "q_polynomial",
+    "reference_from_trajectory",
     "routh_table",
     "s",
     "simulate",
@@ -73,6 +75,7 @@ __all__ = [
     "stabilised_chain",
     "sufficient_condition",
     "t",
+    "to_nlsys",
     "tracking_error",
     "trivial_system",
     "unicycle",

@@ -1,6 +1,7 @@
 """A plain ``pip install .`` in a clean virtual environment gives a working flatnr."""
 
 import ast
+import re
 import shutil
 import subprocess
 import sys
@@ -32,8 +33,8 @@ def test_pip_install_in_a_clean_environment(tmp_path):
 
 def test_every_imported_distribution_is_declared():
     """The third-party modules flatnr imports are its declared run-time dependencies."""
-    declared = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-                   ["dependencies"])
+    declared = {re.split(r"[<>=!~ ]", requirement)[0] for requirement in
+                tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]}
     imported = set()
     for path in (ROOT / "flatnr").glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
