@@ -164,7 +164,7 @@ def _grid_and_fused(model, reference, alpha, T, controller, t_final, **initial):
                 z0.copy(), grid, empty, 0, alpha, T, DT, SINGULAR_TOLERANCE, samples,
                 crossings, last)
         status, n, found = result[:3]
-        outputs.append((status, n, samples[:n + 1], crossings[:found], last))
+        outputs.append((status, n, samples[:n + (status == 0)], crossings[:found], last))
     return outputs
 
 
