@@ -71,33 +71,56 @@ class NumericModel:
                               vector=False)
 
     def controls(self, controller, z, r_ahead, alpha_value, T_value):
-        """u̇_d of ``controller`` at the columns of ``z`` (len(z), …) and ``r_ahead`` (m, …)."""
+        """u̇_d of ``controller`` (§III, eq. closed-loop-controller).
+
+        Parameters
+        ----------
+        controller : str
+            A controller name of ``model.controllers.names``.
+        z : array_like, shape (len(z), …)
+            Closed-loop states, one per column.
+        r_ahead : array_like, shape (m, …)
+            The reference ahead r(t+T) at the same columns.
+        alpha_value, T_value : float
+            The speedup and the horizon [s].
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, …)
+        """
         function = self._function(("controls", controller), self.loop_arguments,
                                   self.model.controllers[controller], vector=True)
         return function(*z, *r_ahead, alpha_value, T_value)
 
     def inputs(self, z, controls):
-        """The model inputs u from z and u̇_d."""
+        """The model inputs u from z, shape (len(z), …), and u̇_d, shape (m, …): the extended
+        inputs are components of z, the others are recovered from the dynamics.
+
+        Returns
+        -------
+        numpy.ndarray, shape (len(model.inputs), …)
+        """
         chain = self.chain
         expressions = [chain.recovered.get(u, u) for u in self.model.inputs]
         return self._function("inputs", [*chain.z, *chain.controls], expressions,
                               vector=True)(*z, *controls)
 
     def psi(self, z):
-        """w = Ψ(z)."""
+        """w = Ψ(z) (§III-C): z of shape (len(z), …) to w of shape (m(k+2), …)."""
         return self._function("psi", self.chain.z, self.chain.psi, vector=True)(*z)
 
     def phi(self, w):
-        """z = Φ(w)."""
+        """z = Φ(w) (§III-C): w of shape (m(k+2), …) to z of shape (len(z), …)."""
         return self._function("phi", list(self.chain.w), self.chain.phi, vector=True)(*w)
 
     def predictor(self, z, T_value):
-        """ŷ(t+T) = g(z)."""
+        """ŷ(t+T) = g(z) (§II-A's predictor on the chain): z of shape (len(z), …) and the
+        horizon [s] to shape (m, …)."""
         return self._function("predictor", [*self.chain.z, T], self.chain.predictor,
                               vector=True)(*z, T_value)
 
     def extra_terms(self, z):
-        """∂u_d/∂ỹ · ỹ̇ at z."""
+        """∂u_d/∂ỹ · ỹ̇ at z (§III-C): shape (len(z), …) to (m, …)."""
         return self._function("extra_terms", self.chain.z, self.chain.extra_terms,
                               vector=True)(*z)
 
