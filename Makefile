@@ -8,8 +8,11 @@ CHROMIUM := /usr/bin/chromium
 # Small matrices everywhere: one BLAS thread avoids oversubscribing the two cores.
 export OPENBLAS_NUM_THREADS := 1
 SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
+# What `make test` keeps of nbval's run for its book build: a jupyter-cache of the
+# executed notebooks and the build configuration that reads it.
+EXECUTED := _build/executed
 
-.PHONY: book test nbval
+.PHONY: book test nbval unit nbval-cache
 
 $(STAMP): environment.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -28,9 +31,39 @@ book: $(STAMP)
 nbval: $(STAMP)
 	$(BIN)/python -m pytest --nbval-lax --nbval-current-env notebooks
 
-# nbval and the strict build each execute every notebook: they run side by side.
+unit: $(STAMP)
+	$(BIN)/python -m pytest tests --ignore=tests/browser
+
+# nbval that also stores every notebook whose cells all passed, with its outputs, in the
+# jupyter-cache $(EXECUTED)/cache (notebooks/conftest.py). The cell timeout is the
+# book's (execute: timeout in _config.yml).
+nbval-cache: $(STAMP)
+	$(BIN)/python -m pytest --nbval-lax --nbval-current-env --nbval-cell-timeout=300 \
+		--nbval-jupyter-cache=$(EXECUTED)/cache notebooks
+
+# _config.yml with execution `cache` (the outputs nbval stored) instead of `force`, written
+# to $(EXECUTED)/_config.yml; local extensions resolve from the config file's folder,
+# so their paths become absolute.
+define CACHE_CONFIG
+import os, sys, yaml
+executed = sys.argv[1]
+os.makedirs(executed, exist_ok=True)
+with open("_config.yml", encoding="utf-8") as source:
+    config = yaml.safe_load(source)
+config["execute"].update(execute_notebooks="cache", cache=os.path.abspath(f"{executed}/cache"))
+extensions = config.get("sphinx", {}).get("local_extensions", {})
+extensions.update({name: os.path.abspath(path) for name, path in extensions.items()})
+with open(f"{executed}/_config.yml", "w", encoding="utf-8") as target:
+    yaml.safe_dump(config, target, allow_unicode=True, sort_keys=False)
+endef
+export CACHE_CONFIG
+
+# Each notebook is executed once, by nbval (beside the unit tests); the strict build then
+# renders the outputs nbval stored instead of executing the notebooks again.
 test: $(STAMP) $(CHROMIUM)
 	$(BIN)/ruff check flatnr tests
-	$(BIN)/python -m pytest tests --ignore=tests/browser
-	$(MAKE) --no-print-directory -j2 --output-sync=target nbval book
+	rm -rf $(EXECUTED)
+	$(MAKE) --no-print-directory -j2 --output-sync=target unit nbval-cache
+	$(BIN)/python -c "$$CACHE_CONFIG" $(EXECUTED)
+	$(BIN)/jupyter-book build . --config $(EXECUTED)/_config.yml --all -W -n --keep-going
 	$(BIN)/python -m pytest tests/browser
