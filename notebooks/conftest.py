@@ -10,7 +10,9 @@ The outputs are assembled from the kernel's messages by nbclient's own message
 handling, which is what myst-nb runs when it executes a notebook: display data keep
 their metadata and MIME bundles (the glue keys), streams stay as the kernel sent
 them, display updates and widget state are applied. nbval's own record of a cell
-merges streams, so a page rendered from it could differ from a direct build.
+merges streams, so a page rendered from it could differ from a direct build. For the
+same reason the cells are sent to the kernel as nbclient sends them, with history
+stored: without it IPython shows the value of a last line that ends in ";".
 A notebook with a failed, skipped or deselected cell is not stored: a build from the
 cache then executes it itself (and fails on it).
 """
@@ -88,10 +90,13 @@ class ExecutedNotebooks:
         notebook = self.notebooks[item.parent.nodeid]
         kernel = item.parent.kernel
         requests, messages = [], []
-        execute, get_message = kernel.execute_cell_input, kernel.get_message
+        get_message = kernel.get_message
 
-        def record_request(*args, **kwargs):
-            requests.append(execute(*args, **kwargs))
+        def record_request(cell_input, allow_stdin=None):
+            # As nbclient: with history stored, which IPython reads to silence the value
+            # of a last line that ends in ";" (nbval stores none).
+            requests.append(kernel.kc.execute(
+                cell_input, store_history=True, allow_stdin=False, stop_on_error=False))
             return requests[-1]
 
         def record_message(stream, timeout=None):
