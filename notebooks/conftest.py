@@ -64,7 +64,7 @@ class _Notebook:
 
 
 class ExecutedNotebooks:
-    """Collect the outputs of every nbval cell; store the complete notebooks at the end."""
+    """Collect the outputs of every nbval cell; store each notebook after its last cell."""
 
     def __init__(self, directory):
         self.directory = directory
@@ -76,12 +76,16 @@ class ExecutedNotebooks:
             return (yield)
         if item.parent.nodeid not in self.notebooks:
             self.notebooks[item.parent.nodeid] = _Notebook(item.parent)
+        notebook = self.notebooks[item.parent.nodeid]
         start = time.perf_counter()
         try:
-            return (yield)
+            result = yield
         finally:
             # Setup and teardown included: the kernel's start and stop, as in nbclient.
-            self.notebooks[item.parent.nodeid].seconds += time.perf_counter() - start
+            notebook.seconds += time.perf_counter() - start
+        if item.cell_num == len(notebook.code_cells) - 1:
+            self._store(notebook)
+        return result
 
     @pytest.hookimpl(wrapper=True)
     def pytest_runtest_call(self, item):
@@ -127,18 +131,20 @@ class ExecutedNotebooks:
         elif report.when == "call" and report.passed:
             notebook.passed.add(report.nodeid)
 
-    def pytest_sessionfinish(self, session):
-        cache = get_cache(self.directory)
-        for notebook in self.notebooks.values():
-            if notebook.failed or len(notebook.passed) < len(notebook.code_cells):
-                continue
-            notebook.client.set_widgets_metadata()
-            cache.cache_notebook_bundle(
-                CacheBundleIn(notebook.nb, notebook.uri,
-                              data={"execution_seconds": notebook.seconds}),
-                check_validity=False,
-                overwrite=True,
-            )
+    def _store(self, notebook):
+        """Cache the notebook if all its cells passed.
+
+        Stored as soon as it has run: the record's time is the "Modified" column of the
+        book's execution table, as the end of an execution is in a direct build.
+        """
+        if notebook.failed or len(notebook.passed) < len(notebook.code_cells):
+            return
+        notebook.client.set_widgets_metadata()
+        get_cache(self.directory).cache_notebook_bundle(
+            CacheBundleIn(notebook.nb, notebook.uri, data={"execution_seconds": notebook.seconds}),
+            check_validity=False,
+            overwrite=True,
+        )
 
 
 def _add_outputs(notebook, cell_num, requests, messages):
