@@ -13,8 +13,10 @@ exclude_patterns:
 
 execute:
   # The execution cache does not see changes to flatnr/, so every build executes.
+  # (`make test` builds from a copy set to `cache`, filled by its own nbval run of the
+  # notebooks moments before: see the Makefile.)
   execute_notebooks: force
-  timeout: 300          # seconds per cell
+  timeout: 300          # seconds per cell (nbval's too, in the Makefile)
   allow_errors: false
 
 parse:
