@@ -58,10 +58,12 @@ with open(f"{executed}/_config.yml", "w", encoding="utf-8") as target:
 endef
 export CACHE_CONFIG
 
-# Each notebook is executed once, by nbval (beside the unit tests); the strict build then
-# renders the outputs nbval stored instead of executing the notebooks again.
+# Each notebook is executed once, by nbval; the strict build then renders the outputs nbval
+# stored instead of executing the notebooks again, and the browser test opens that site.
+# The unit tests run beside nbval, the output of each printed whole when it ends; a step
+# that fails stops the run before the next one.
 test: $(STAMP) $(CHROMIUM)
-	$(BIN)/ruff check flatnr tests
+	$(BIN)/ruff check flatnr tests notebooks/conftest.py
 	rm -rf $(EXECUTED)
 	$(MAKE) --no-print-directory -j2 --output-sync=target unit nbval-cache
 	$(BIN)/python -c "$$CACHE_CONFIG" $(EXECUTED)
