@@ -7,6 +7,8 @@ STAMP := $(VENV)/.installed
 CHROMIUM := /usr/bin/chromium
 # Small matrices everywhere: one BLAS thread avoids oversubscribing the two cores.
 export OPENBLAS_NUM_THREADS := 1
+# flatnr's cache of generated code stays in the checkout (README: the cache).
+export FLATNR_CACHE ?= $(CURDIR)/_build/flatnr-cache
 SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
 # What `make test` keeps of nbval's run for its book build: a jupyter-cache of the
 # executed notebooks and the build configuration that reads it.
