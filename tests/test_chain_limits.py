@@ -62,12 +62,12 @@ def bisect_boundary(k, T, stable, unstable, dt=DT):
 
 
 def euler_steps(k, alpha, T, steps, dt=DT):
-    """|[x; u]| after ``steps`` forward-Euler steps of the NR law u' of LinearNR, r = 0."""
+    """max |[x; u]| after ``steps`` forward-Euler steps of the NR law u' of LinearNR, r = 0."""
     nr = LinearNR(*trivial_system(1, k), alpha, T)
     x, u = np.ones(k + 1), np.ones(1)
     for _ in range(steps):
         x, u = x + dt * (nr.A @ x + nr.B @ u), u + dt * nr.u_dot(x, u, np.zeros(1))
-    return float(np.linalg.norm(np.r_[x, u]))
+    return float(np.abs(np.r_[x, u]).max())
 
 
 # ---------------------------------------------------------------------------
