@@ -15,7 +15,7 @@ A model is a :class:`FlatModel` declared in sympy (see :mod:`flatnr.unicycle`);
 its flat chain is ``model.chain``, its controllers ``model.controllers``.
 """
 
-from . import bicycle, paper, tracking_error, unicycle
+from . import bicycle, chain_limits, paper, tracking_error, unicycle
 from .batch import BatchSummary, simulate_batch
 from .control_systems import reference_from_trajectory, to_nlsys
 from .controllers import CONTROLLERS
@@ -54,6 +54,7 @@ __all__ = [
     "alpha_threshold",
     "augmented_matrix",
     "bicycle",
+    "chain_limits",
     "characteristic_polynomial",
     "constant",
     "get_model",

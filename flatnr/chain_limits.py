@@ -26,7 +26,7 @@ import math
 import numpy as np
 import scipy.optimize
 
-from .flat import ParameterError
+from .errors import ParameterError
 from .linear import augmented_matrix, trivial_system
 
 

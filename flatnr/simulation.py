@@ -301,13 +301,19 @@ class _TooStiff(Exception):
 
 def _accurate(model, controller, reference, z0, alpha, T, dt, steps):
     """DOP853 with tight tolerances on the same closed loop, sampled on the Euler grid."""
-    estimate = alpha * steps * dt / 3.0
+    k = model.chain.k
+    gain = alpha * math.factorial(k + 1) / T ** (k + 1)
+    fastest = max(abs(np.roots([1.0] + [gain * T**i / math.factorial(i)
+                                        for i in range(k + 1, -1, -1)])))
+    estimate = fastest * steps * dt / 3.0
     if estimate > ACCURATE_STEPS:
         raise ParameterError("alpha", f"method='accurate' would take about {estimate:.2g} "
-                                      f"DOP853 steps (the loop's fastest mode decays at about "
-                                      f"alpha = {alpha:g} 1/s over t_final = {steps * dt:g} s; "
-                                      f"at most {ACCURATE_STEPS:.0e}); reduce alpha or t_final, "
-                                      f"or use method='euler' with dt < 1/alpha")
+                                      f"DOP853 steps: the linear chain's fastest mode "
+                                      f"(roots of P_alpha, §III-A) decays at {fastest:.3g} 1/s, "
+                                      f"over t_final = {steps * dt:g} s, and at most "
+                                      f"{ACCURATE_STEPS:.0e} are allowed; reduce alpha or "
+                                      f"t_final, or use method='euler' with dt < "
+                                      f"{2 / fastest:.2g} s")
     import scipy.integrate
 
     times = np.arange(steps + 1) * dt
