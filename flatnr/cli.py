@@ -1,22 +1,40 @@
-"""The command line, ``python -m flatnr simulate|figures|bench`` (issue 3).
+"""The command line, ``python -m flatnr simulate|figures|bench``.
 
 ``simulate`` runs one closed loop of §V (the paper's α, T, Euler step, horizon and
 starts by default) and prints a summary, optionally writes the samples as CSV and
 the trajectory as a figure; ``figures`` regenerates every paper figure; ``bench``
-is :func:`flatnr.bench.main`. A bad argument exits with status 2 and one line on
-stderr.
+is :func:`flatnr.bench.main`.
+
+The contract of ``simulate`` and ``figures``: status 0 and a summary on success;
+any bad argument or failed run gives status 2, nothing on stdout and one line
+``flatnr: error: ...`` on stderr that names the argument, and writes nothing. The
+output paths are checked before the simulation; every file is written to a
+temporary file beside it, and all are renamed into place only once all are
+written. A run with a non-finite number among its results is a failed run.
+Numbers may be negative in any notation after a space (``--px0 -1.2e1``).
+
+The CSV cells are formatted by hand, vectorised (:func:`format_csv`): numpy and the
+standard library format one float at a time, which took most of the time of a
+100 001-row run. Each cell is the correctly rounded 17-significant-digit decimal
+of the sample with its trailing zeros dropped (``1.5e+00``, ``-3.0000000000000001e-03``),
+so that reading it back gives the same float.
 """
 
 import argparse
+import dataclasses
+import functools
 import inspect
 import json
+import os
+import re
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .flat import CONTROLLERS
+from .flat import CONTROLLERS, ParameterError
 from .references import REFERENCES
 from .simulate import METHODS, MODELS, TrajectoryError, initial_keyword, simulate
 
@@ -26,24 +44,124 @@ REFERENCE_COLUMNS = ("rx", "ry")
 """CSV names of the components of the (planar) reference r(t)."""
 INITIAL = tuple(dict.fromkeys(initial_keyword(c) for model in MODELS.values() for c in model.z))
 """The initial-value keywords of :func:`flatnr.simulate` over all models (px0 … a0)."""
-USER_ERRORS = (ValueError, TrajectoryError, OSError, MemoryError)
-"""Errors reported as ``flatnr: error: <message>`` with status 2 (ParameterError is a
-ValueError)."""
+POSITIONALS = ("model", "reference", "outdir")
+"""Parameters that are positional arguments on the command line."""
+NUMBER = re.compile(r"^-(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:e[+-]?\d[\d_]*)?$"
+                    r"|^-(?:inf|infinity|nan)$", re.IGNORECASE)
+"""A negative number in any notation float() reads: a value, never an option."""
+DRAWN = 2000
+"""Points per extent of the trajectory figure along each drawn path (a few per pixel)."""
+NO_PLOT_FORMATS = {"pgf": "needs a LaTeX installation"}
+"""matplotlib's file formats that ``--plot`` refuses, and why."""
+LINE_BREAKS = "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"
+"""The characters that str.splitlines breaks at: escaped in an error line."""
+CHUNK = 4096
+"""Rows that :func:`format_csv` formats at a time (its arrays stay in the cache)."""
 _DEFAULTS = inspect.signature(simulate).parameters
+_EXTENDED = np.finfo(np.longdouble).nmant >= 63
+"""Whether long double has the 64-bit significand that :func:`format_csv`'s vectorised
+path needs (x86-64 Linux); otherwise the cells are Python's repr, one at a time."""
+
+
+class CommandLineError(Exception):
+    """A bad command line or a failed run: the text of the one error line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors, negative numbers as values, no abbreviations."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**({"allow_abbrev": False} | kwargs))
+        self._negative_number_matcher = NUMBER
+
+    def error(self, message):
+        raise CommandLineError(message)
+
+
+def _argument(parameter):
+    """The command-line name of a parameter of the library: ``t_final`` → ``--t-final``."""
+    names = [name.strip() for name in str(parameter).split(",")]
+    return "/".join(name if name in POSITIONALS else "--" + name.replace("_", "-")
+                    for name in names)
+
+
+def _parameter_message(error):
+    """A ParameterError as ``argument --name: what is wrong``."""
+    text = str(error)
+    prefix = f"{error.parameter}: "
+    return f"argument {_argument(error.parameter)}: " + text.removeprefix(prefix)
 
 
 def _paper(attribute):
     return ", ".join(f"{name} {getattr(model, attribute):g}" for name, model in MODELS.items())
 
 
+def _initial_keys(model):
+    return [initial_keyword(c) for c in model.z]
+
+
+@functools.cache
+def _starts():
+    """The paper start of every reference, ``{name: (x, y)}``."""
+    return {name: make().start for name, make in REFERENCES.items()}
+
+
+def _default(model, key):
+    """The default of the initial value ``key`` of ``model``, as help text."""
+    component = model.z[_initial_keys(model).index(key)]
+    if component in model.initial:
+        return f"{float(model.initial[component]):g}"
+    flat = list(model.flat_output)
+    if component in flat:
+        index = flat.index(component)
+        return ", ".join(f"{name} {start[index]:g}" for name, start in _starts().items()
+                         if start is not None) + " (the reference's start)"
+    return "none"
+
+
+def _initial_help(key):
+    """``--key``'s help: which models have it and its default there."""
+    owners = {name: model for name, model in MODELS.items() if key in _initial_keys(model)}
+    where = "every model" if len(owners) == len(MODELS) else " and ".join(owners) + " only"
+    defaults = {name: _default(model, key) for name, model in owners.items()}
+    if len(set(defaults.values())) == 1:
+        default = next(iter(defaults.values()))
+    else:
+        default = "; ".join(f"{name}: {text}" for name, text in defaults.items())
+    return f"initial {key[:-1]}, {where}; default: {default}"
+
+
+def _initial_table():
+    """The epilog of ``simulate --help``: the initial values each model has."""
+    width = max(map(len, MODELS))
+    rows = [f"  {name:<{width}}  " + " ".join(f"--{key}" for key in _initial_keys(model))
+            for name, model in MODELS.items()]
+    return "\n".join(["initial values per model (any other is refused):", *rows, "",
+                      "example (out/ must exist): python -m flatnr simulate bicycle sine "
+                      "--csv out/run.csv --plot out/run.png"])
+
+
+def _every(text):
+    """``--every``: an integer >= 1."""
+    try:
+        every = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if every < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return every
+
+
 def _parser():
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="flatnr", description="Newton-Raphson tracking control of differentially flat "
                                    "vehicles: the simulations and figures of the paper.")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = commands.add_parser("simulate", help="run one closed loop of §V",
-                              description="Run one closed loop of §V and summarise it.")
+                              description="Run one closed loop of §V and summarise it.",
+                              epilog=_initial_table(),
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     run.set_defaults(run=_simulate)
     run.add_argument("model", choices=MODELS, help="the vehicle")
     run.add_argument("reference", choices=REFERENCES, help="the reference r(t)")
@@ -61,16 +179,19 @@ def _parser():
     run.add_argument("--method", choices=METHODS, default=_DEFAULTS["method"].default,
                      help="integration scheme (default %(default)s)")
     for key in INITIAL:
-        run.add_argument(f"--{key}", type=float,
-                         help="initial value (default: the reference's start, the model's)")
+        run.add_argument(f"--{key}", type=float, metavar="X", help=_initial_help(key))
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
-    run.add_argument("--csv", type=Path, metavar="FILE", help="write one row per step")
-    run.add_argument("--plot", type=Path, metavar="FILE", help="save the trajectory figure")
+    run.add_argument("--csv", metavar="FILE", help="write one row per step (no default)")
+    run.add_argument("--every", type=_every, metavar="N",
+                     help="with --csv: write every N-th sample only (default 1)")
+    run.add_argument("--plot", metavar="FILE",
+                     help="save the trajectory figure; the format from the suffix, PNG "
+                          "without one (no default)")
 
     figures = commands.add_parser("figures", help="regenerate every paper figure",
                                   description="Regenerate every paper figure as PNG and PDF.")
     figures.set_defaults(run=_figures)
-    figures.add_argument("outdir", type=Path, help="output directory")
+    figures.add_argument("outdir", help="output directory (created if missing)")
     figures.add_argument("--t-final", type=float,
                          help="shorter horizon in s for a quick look (default: the paper's)")
 
@@ -119,6 +240,111 @@ def columns(result):
     return table | dict(zip(REFERENCE_COLUMNS, result.r.T, strict=True)) | {"error": result.error}
 
 
+def _words(texts):
+    """Each text (at most 4 ASCII characters) as one little-endian uint32, NUL-padded."""
+    return np.frombuffer(b"".join(text.encode().ljust(4, b"\0") for text in texts), dtype="<u4")
+
+
+@functools.cache
+def _tables():
+    """The lookup tables of :func:`_cells`: 10^n in long double for n = -400 … 400; the
+    4-digit groups 0000 … 9999 in full and without trailing zeros; "e±XX[X]" in two words."""
+    powers = np.array([f"1e{n}" for n in range(-400, 401)], dtype=np.longdouble)
+    exponents = [f"e{k:+03d}" for k in range(-400, 401)]
+    return (powers, _words(f"{g:04d}" for g in range(10000)),
+            _words(f"{g:04d}".rstrip("0") for g in range(10000)),
+            _words(e[:4] for e in exponents), _words(e[4:] for e in exponents))
+
+
+def _cells(values, separators):
+    """The finite float64 ``values`` (1-D) as text, each cell followed by its separator.
+
+    Each value x is D·10^(k-16) with D the 17-digit integer nearest to |x|·10^(16-k),
+    10^k <= |x| < 10^(k+1), computed in long double (64-bit significand): its relative
+    error is at most 2^-63, so |D - |x|·10^(16-k)| <= 0.511 while half the gap from x to
+    its neighbouring floats is at least 0.555 units of D (|x| >= 10^k, ulp >= |x|·2^-53),
+    hence the decimal reads back as x. Cells are laid out in 7 words with NUL padding:
+    sign, leading digit, "."; four groups of 4 digits; the exponent; the separator.
+    """
+    powers, full, stripped, exponent_head, exponent_tail = _tables()
+    magnitude = np.abs(values)
+    zero = magnitude == 0
+    magnitude[zero] = 1.0
+    k = np.floor(np.log10(magnitude)).astype(np.int64)
+    big = magnitude.astype(np.longdouble)
+    digits = np.rint(big * powers.take(416 - k))
+    for wrong, shift in ((digits >= 1e17, 1), (digits < 1e16, -1)):
+        index = np.flatnonzero(wrong)
+        k[index] += shift
+        digits[index] = np.rint(big[index] * powers.take(416 - k[index]))
+    digits = digits.astype(np.uint64)
+    digits[zero] = 0
+    high = (digits // np.uint64(10**8)).astype(np.int64)
+    low = (digits - high.astype(np.uint64) * np.uint64(10**8)).astype(np.int64)
+    lead, high = np.divmod(high, 10**8)
+    groups = (high // 10**4, high % 10**4, low // 10**4, low % 10**4)
+    last = np.full(len(values), -1)
+    for i, group in enumerate(groups):
+        last[group != 0] = i
+    words = np.empty((7, len(values)), dtype="<u4")
+    words[0] = (np.signbit(values) * ord("-") | (lead + ord("0")) << 8
+                | (last >= 0) * (ord(".") << 16))
+    for i, group in enumerate(groups):
+        words[1 + i] = np.where(last > i, full.take(group), stripped.take(group))
+    words[5] = np.where(zero, 0, exponent_head.take(k + 400))
+    words[6] = np.where(zero, 0, exponent_tail.take(k + 400)) | separators.astype("<u4") << 8
+    return np.ascontiguousarray(words.T).tobytes().replace(b"\0", b"")
+
+
+def format_csv(table, every=1):
+    """The CSV text of ``table`` ``{name: samples}`` (finite floats): a header line, then
+    every ``every``-th row, each float as a decimal that reads back as the same float."""
+    data = np.column_stack([np.asarray(values, dtype=float) for values in table.values()])
+    data = data[::every]
+    header = (",".join(table) + "\n").encode()
+    if not _EXTENDED:
+        return header + "".join(",".join(map(repr, row)) + "\n" for row in data.tolist()).encode()
+    separators = np.full((CHUNK, data.shape[1]), ord(","), dtype=np.uint8)
+    separators[:, -1] = ord("\n")
+    return header + b"".join(
+        _cells(data[first:first + CHUNK].ravel(), separators[:len(data) - first].ravel())
+        for first in range(0, len(data), CHUNK))
+
+
+def drawn_samples(result):
+    """The indices of the samples of ``result`` that its trajectory figure draws.
+
+    The first and the last sample, every whole second (the heading arrows), and along
+    the vehicle's and the reference's path one sample per 1/:data:`DRAWN` of the
+    figure's extent (at most 4·DRAWN per path): the rest lie within that distance of
+    the drawn polyline, below a pixel.
+    """
+    from .plotting import whole_seconds
+
+    keep = np.zeros(len(result.t), dtype=bool)
+    keep[[0, -1]] = True
+    keep[whole_seconds(result.t)] = True
+    paths = [np.column_stack([result.state("px"), result.state("py")]), result.r]
+    with np.errstate(all="ignore"):
+        span = float(np.ptp(np.concatenate(paths), axis=0).max())
+        for path in paths:
+            length = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+            step = max(span / DRAWN, length[-1] / (4 * DRAWN), np.finfo(float).tiny)
+            cell = np.floor(length / step)
+            keep[1:] |= cell[1:] != cell[:-1]
+    return np.flatnonzero(keep)
+
+
+def _drawn(result):
+    """``result`` with only its :func:`drawn_samples` (every per-sample array cut)."""
+    index = drawn_samples(result)
+    count = len(result.t)
+    cut = {field.name: getattr(result, field.name)[index] for field in dataclasses.fields(result)
+           if isinstance(getattr(result, field.name), np.ndarray)
+           and len(getattr(result, field.name)) == count}
+    return dataclasses.replace(result, **cut)
+
+
 def _pyplot():
     """matplotlib.pyplot on the file-only "Agg" backend."""
     import matplotlib
@@ -129,38 +355,184 @@ def _pyplot():
     return plt
 
 
-def _plot(result, path):
-    """Save the trajectory (:func:`flatnr.plotting.plot_trajectory`)."""
+def _plot_format(name):
+    """The figure format of the file ``name`` from its suffix (PNG without one);
+    CommandLineError for a format matplotlib cannot write here."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    suffix = Path(name).suffix.lower().removeprefix(".")
+    if not suffix:
+        return "png"
+    formats = sorted(set(FigureCanvasBase.get_supported_filetypes()) - set(NO_PLOT_FORMATS))
+    if suffix in NO_PLOT_FORMATS:
+        raise CommandLineError(f"argument --plot: the format {suffix} {NO_PLOT_FORMATS[suffix]}; "
+                               f"use one of {', '.join(formats)}")
+    if suffix not in formats:
+        raise CommandLineError(f"argument --plot: unknown figure format {suffix!r} (from the "
+                               f"file name {name!r}); use one of {', '.join(formats)}")
+    return suffix
+
+
+def _plot(result, stream, format):
+    """Draw the trajectory (:func:`flatnr.plotting.plot_trajectory`) into ``stream``."""
     plt = _pyplot()
     from . import plotting
 
     fig, ax = plotting.figure(figsize=(6.0, 5.5))
-    plotting.plot_trajectory(ax, result, vehicle=result.model.name,
-                             title=f"{result.model.name}, {result.reference.name}: "
-                                   f"α = {result.alpha:g}, T = {result.T:g} s")
-    ax.legend(loc="best", fontsize=8.5)
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        plotting.plot_trajectory(ax, _drawn(result), vehicle=result.model.name,
+                                 title=f"{result.model.name}, {result.reference.name}: "
+                                       f"α = {result.alpha:g}, T = {result.T:g} s")
+        ax.legend(loc="best", fontsize=8.5)
+        fig.savefig(stream, format=format)
+    finally:
+        plt.close(fig)
+
+
+def _output(argument, text):
+    """The checked output path of ``argument`` (``--csv FILE``): CommandLineError unless
+    its directory exists and is writable and it is not a directory nor a special file (a
+    name too long for the file system fails the first look-up)."""
+    if not text:
+        raise CommandLineError(f"argument {argument}: give a file name, not an empty one")
+    try:
+        path = Path(os.path.realpath(text))
+        parent = path.parent
+        if path.is_dir():
+            raise CommandLineError(f"argument {argument}: {text!r} is a directory; give a "
+                                   f"file name")
+        if path.exists() and not path.is_file():
+            raise CommandLineError(f"argument {argument}: {text!r} exists and is not a regular "
+                                   f"file; give a file name")
+        if not parent.is_dir():
+            raise CommandLineError(f"argument {argument}: cannot write {text!r}: the directory "
+                                   f"{str(parent)!r} does not exist; create it first")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise CommandLineError(f"argument {argument}: cannot write {text!r}: the directory "
+                                   f"{str(parent)!r} is not writable")
+    except (OSError, ValueError) as error:
+        raise CommandLineError(f"argument {argument}: cannot write {text!r}: "
+                               f"{getattr(error, 'strerror', None) or error}") from None
+    return path
+
+
+def _outputs(arguments):
+    """The checked output files of ``simulate``, ``{argument: path}``; CommandLineError
+    when one is unusable or two are the same file."""
+    if arguments.every is not None and arguments.csv is None:
+        raise CommandLineError("argument --every: only with --csv (it thins the CSV rows)")
+    paths = {argument: _output(argument, text)
+             for argument, text in (("--csv", arguments.csv), ("--plot", arguments.plot))
+             if text is not None}
+    if "--plot" in paths:
+        _plot_format(arguments.plot)
+    if len(set(paths.values())) < len(paths):
+        raise CommandLineError(f"argument --plot: the same file as --csv ({arguments.plot!r}); "
+                               f"give two different files")
+    return paths
+
+
+def _remove(paths):
+    for path in paths:
+        try:
+            os.unlink(path)
+        except OSError:
+            pass
+
+
+def write_files(files):
+    """Write ``files`` ``{argument: (path, write)}``, ``write(stream)`` filling a binary
+    stream, all or none: each to a temporary file in the path's directory, then, when
+    all are written, each renamed onto its path (a failed rename removes the files
+    already renamed). The files get the mode of a new file (0666 less the umask).
+    Raises CommandLineError naming the argument of the file that failed."""
+    umask = os.umask(0)
+    os.umask(umask)
+    temporaries, renamed = {}, []
+    argument = None
+    try:
+        for argument in files:
+            path, write = files[argument]
+            handle, temporaries[argument] = tempfile.mkstemp(dir=path.parent, prefix=".flatnr-",
+                                                             suffix=".tmp")
+            with os.fdopen(handle, "wb") as stream:
+                write(stream)
+            os.chmod(temporaries[argument], 0o666 & ~umask)
+        for argument in files:
+            os.replace(temporaries[argument], files[argument][0])
+            renamed.append(files[argument][0])
+            del temporaries[argument]
+    except BaseException as error:
+        _remove([*temporaries.values(), *renamed])
+        if not isinstance(error, Exception):
+            raise
+        reason = (error.strerror or str(error) if isinstance(error, OSError)
+                  else f"{type(error).__name__}: {error}")
+        raise CommandLineError(f"argument {argument}: cannot write "
+                               f"{str(files[argument][0])!r}: {reason}") from None
+
+
+def _first_non_finite(table):
+    """``(name, index)`` of the first non-finite sample of ``table``, or None."""
+    for name, values in table.items():
+        bad = np.flatnonzero(~np.isfinite(values))
+        if len(bad):
+            return name, int(bad[0])
+    return None
+
+
+def _run_text(arguments, alpha, T, initial):
+    """The run as options, for the messages of a failed run."""
+    options = {"--alpha": alpha, "--T": T, "--dt": arguments.dt, "--t-final": arguments.t_final}
+    text = " ".join(f"{option} {value!r}" for option, value in options.items())
+    text += "".join(f" --{key} {value!r}" for key, value in initial.items())
+    return (f"simulate {arguments.model} {arguments.reference} {text} --controller "
+            f"{arguments.controller} --method {arguments.method}")
 
 
 def _simulate(arguments):
+    paths = _outputs(arguments)
     model = MODELS[arguments.model]
     initial = {key: getattr(arguments, key) for key in INITIAL
                if getattr(arguments, key) is not None}
+    alpha = model.paper_alpha if arguments.alpha is None else arguments.alpha
+    T = model.paper_T if arguments.T is None else arguments.T
     start = time.perf_counter()
-    result = simulate(model, arguments.reference,
-                      model.paper_alpha if arguments.alpha is None else arguments.alpha,
-                      model.paper_T if arguments.T is None else arguments.T,
-                      dt=arguments.dt, t_final=arguments.t_final,
-                      controller=arguments.controller, method=arguments.method, **initial)
-    document = summary(result, arguments.t_final, time.perf_counter() - start)
-    if arguments.csv:
-        table = columns(result)
-        np.savetxt(arguments.csv, np.column_stack(list(table.values())), fmt="%.17g",
-                   delimiter=",", header=",".join(table), comments="")
-    if arguments.plot:
-        _plot(result, arguments.plot)
-    print(json.dumps(document, indent=2) if arguments.json else _text(document))
+    try:
+        with np.errstate(all="ignore"):
+            result = simulate(model, arguments.reference, alpha, T, dt=arguments.dt,
+                              t_final=arguments.t_final, controller=arguments.controller,
+                              method=arguments.method, **initial)
+    except ParameterError as error:
+        raise CommandLineError(_parameter_message(error)) from None
+    except TrajectoryError as error:
+        raise CommandLineError(f"{error}; the run: {_run_text(arguments, alpha, T, initial)}"
+                               ) from None
+    except MemoryError:
+        raise CommandLineError(f"argument --t-final/--dt: the run needs more memory than there "
+                               f"is for t_final / dt = {arguments.t_final / arguments.dt:.3g} "
+                               f"steps; shorten --t-final or enlarge --dt") from None
+    except (ValueError, ArithmeticError) as error:
+        raise CommandLineError(f"the run failed ({type(error).__name__}: {error}); the run: "
+                               f"{_run_text(arguments, alpha, T, initial)}") from None
+    wall_time = time.perf_counter() - start
+    table = columns(result)
+    bad = _first_non_finite(table)
+    if bad is not None:
+        name, index = bad
+        raise CommandLineError(f"the run's {name} is {table[name][index]} at t = "
+                               f"{result.t[index]:.6g} s, not a finite number (the numbers "
+                               f"overflowed); the run: {_run_text(arguments, alpha, T, initial)}")
+    document = summary(result, arguments.t_final, wall_time)
+    writers = {}
+    if "--csv" in paths:
+        text = format_csv(table, arguments.every or 1)
+        writers["--csv"] = (paths["--csv"], lambda stream: stream.write(text))
+    if "--plot" in paths:
+        format = _plot_format(arguments.plot)
+        writers["--plot"] = (paths["--plot"], lambda stream: _plot(result, stream, format))
+    write_files(writers)
+    print(json.dumps(document, indent=2, allow_nan=False) if arguments.json else _text(document))
     return 0
 
 
@@ -172,30 +544,62 @@ def progress_bar(done, total, name, width=30):
     sys.stderr.flush()
 
 
+def _output_directory(text):
+    """The checked ``figures`` output directory: CommandLineError unless it is a
+    directory or can be made one (its nearest existing ancestor is a writable directory)."""
+    if not text:
+        raise CommandLineError("argument outdir: give a directory, not an empty name")
+    try:
+        path = Path(os.path.realpath(text))
+        existing = next(p for p in (path, *path.parents) if p.exists())
+        if not existing.is_dir():
+            raise CommandLineError(f"argument outdir: {str(existing)!r} is not a directory")
+        if not os.access(existing, os.W_OK | os.X_OK):
+            raise CommandLineError(f"argument outdir: the directory {str(existing)!r} is not "
+                                   f"writable")
+    except (OSError, ValueError) as error:
+        raise CommandLineError(f"argument outdir: cannot write {text!r}: "
+                               f"{getattr(error, 'strerror', None) or error}") from None
+    return path
+
+
 def _figures(arguments):
+    outdir = _output_directory(arguments.outdir)
     _pyplot()
     from . import figures
 
-    written = figures.write_all(arguments.outdir, formats=("png", "pdf"), progress=progress_bar,
-                                t_final=arguments.t_final)
+    try:
+        written = figures.write_all(outdir, formats=("png", "pdf"), progress=progress_bar,
+                                    t_final=arguments.t_final)
+    except ParameterError as error:
+        raise CommandLineError(_parameter_message(error)) from None
+    except TrajectoryError as error:
+        raise CommandLineError(f"{error}; the run: figures --t-final {arguments.t_final!r}"
+                               ) from None
+    except OSError as error:
+        raise CommandLineError(f"argument outdir: cannot write {arguments.outdir!r}: "
+                               f"{error.strerror or error}") from None
     print(f"wrote {len(written)} files to {arguments.outdir}")
     return 0
 
 
+def _one_line(text):
+    """``text`` with its line breaks escaped (``\\n``), so that it stays one line."""
+    return "".join(c.encode("unicode_escape").decode() if c in LINE_BREAKS else c for c in text)
+
+
 def main(argv=None):
     """Run the command line on ``argv`` (default ``sys.argv[1:]``); return the exit status."""
-    parser = _parser()
-    try:
-        arguments, extra = parser.parse_known_args(argv)
-        if arguments.command == "bench":
-            from . import bench
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"]:
+        from . import bench
 
-            return bench.main(extra)
-        if extra:
-            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        return bench.main(argv[1:])
+    try:
+        arguments = _parser().parse_args(argv)
         return arguments.run(arguments)
     except SystemExit as exit:
-        return exit.code
-    except USER_ERRORS as error:
-        print(f"flatnr: error: {error}", file=sys.stderr)
+        return 0 if exit.code is None else exit.code
+    except CommandLineError as error:
+        print(f"flatnr: error: {_one_line(str(error))}", file=sys.stderr)
         return 2

@@ -1,12 +1,15 @@
-"""The command line (flatnr.cli, issue 3): in process through ``main(argv)``, once as
+"""The command line (flatnr.cli): in process through ``main(argv)``, once as
 ``python -m flatnr``.
 
 Fast mode: the paper runs to 100 s; these runs stop at t_final = 2 s (21 s for the
 max-error window over [20, t_final]) so that the file runs in a few seconds.
 """
 
-import importlib.util
+import errno
 import json
+import math
+import os
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -16,9 +19,12 @@ import pytest
 
 import flatnr
 from flatnr import cli
+from flatnr.simulate import initial_keyword
 
 SHORT = "2"
 """The horizon of the fast runs (s)."""
+TINY = "0.05"
+"""The horizon of the runs whose numbers do not matter (s)."""
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -27,6 +33,29 @@ def run(capsys, *argv):
     status = cli.main(list(argv))
     out, err = capsys.readouterr()
     return status, out, err
+
+
+def assert_one_line_error(status, out, err, *names):
+    """Status 2, nothing on stdout, one line ``flatnr: error: …`` naming ``names``."""
+    assert (status, out) == (2, ""), err
+    assert err.startswith("flatnr: error: ") and err.endswith("\n"), err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for name in names:
+        assert name in err, err
+
+
+def files_in(directory):
+    """Every file and directory under ``directory`` (relative), temporary ones included."""
+    return sorted(str(path.relative_to(directory)) for path in Path(directory).rglob("*"))
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Make the simulation fail loudly: a check that must come first is seen to."""
+    def simulate(*args, **kwargs):
+        raise AssertionError("simulated before checking the arguments")
+
+    monkeypatch.setattr(cli, "simulate", simulate)
 
 
 @pytest.mark.parametrize("argv, model, reference, initial", [
@@ -84,7 +113,8 @@ def test_human_summary(capsys):
 @pytest.mark.parametrize("model", ["unicycle", "bicycle"])
 def test_csv(capsys, tmp_path, model):
     """--csv: header t, states, inputs (an input that is a state of z once), rx, ry,
-    error; one row per step plus the start; the columns are the simulation's arrays."""
+    error; one row per step plus the start; the columns are the simulation's arrays,
+    exactly."""
     path = tmp_path / "run.csv"
     assert run(capsys, "simulate", model, "sine", "--t-final", SHORT, "--csv", str(path))[0] == 0
     chosen = flatnr.get_model(model)
@@ -108,79 +138,408 @@ def test_csv(capsys, tmp_path, model):
     np.testing.assert_array_equal(table["error"], expected.error)
 
 
+def test_csv_of_the_paper_run_reads_back_exactly(capsys, tmp_path):
+    """The whole §V bicycle run (100 001 rows): every cell reads back as the API's float,
+    bit for bit (Python's float() as the parser)."""
+    path = tmp_path / "run.csv"
+    assert run(capsys, "simulate", "bicycle", "sine", "--csv", str(path))[0] == 0
+    expected = flatnr.simulate("bicycle", "sine", 30.0, 0.8)
+    lines = path.read_text().splitlines()
+    assert len(lines) == 100_002
+    read = np.array([[float(cell) for cell in line.split(",")] for line in lines[1:]])
+    table = cli.columns(expected)
+    assert lines[0].split(",") == list(table)
+    wanted = np.column_stack(list(table.values()))
+    assert read.view(np.uint64).tolist() == wanted.view(np.uint64).tolist()
+
+
+@pytest.mark.parametrize("every", [1, 7, 1000, 5000])
+def test_csv_every(capsys, tmp_path, every):
+    """--every N: the rows of the samples 0, N, 2N, … (the last only if it is one)."""
+    path = tmp_path / "run.csv"
+    assert run(capsys, "simulate", "unicycle", "spiral", "--t-final", SHORT, "--csv", str(path),
+               "--every", str(every))[0] == 0
+    expected = flatnr.simulate("unicycle", "spiral", 100.0, 0.02, t_final=float(SHORT))
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    steps = np.arange(0, len(expected.t), every)
+    assert len(data) == len(range(0, round(float(SHORT) / 1e-3) + 1, every))
+    np.testing.assert_array_equal(data[:, 0], expected.t[steps])
+    np.testing.assert_array_equal(data[:, 1], expected.state("px")[steps])
+    np.testing.assert_array_equal(data[:, -1], expected.error[steps])
+
+
+@pytest.mark.parametrize("argv", [
+    ["--csv", "X", "--every", "0"], ["--csv", "X", "--every", "-1"],
+    ["--csv", "X", "--every", "1.5"], ["--csv", "X", "--every", "x"],
+    ["--csv", "X", "--every", ""], ["--every", "2"],
+])
+def test_csv_every_is_validated(capsys, tmp_path, no_simulation, argv):
+    """--every: an integer >= 1, and only with --csv; refused before simulating."""
+    argv = [str(tmp_path / "r.csv") if value == "X" else value for value in argv]
+    status, out, err = run(capsys, "simulate", "unicycle", "sine", *argv)
+    assert_one_line_error(status, out, err, "argument --every")
+    assert files_in(tmp_path) == []
+
+
+def _floats_from_bits(count, seed):
+    """``count`` finite floats with uniformly random bit patterns (every exponent)."""
+    bits = np.random.default_rng(seed).integers(0, 2**64, size=count, dtype=np.uint64)
+    values = bits.view(np.float64)
+    return values[np.isfinite(values)]
+
+
+EDGE_FLOATS = [0.0, -0.0, 5e-324, -5e-324, 2.225073858507201e-308, 2.2250738585072014e-308,
+               1.7976931348623157e308, -1.7976931348623157e308, 1e-300, 1e300, 1e16, 1e17,
+               9.999999999999998e16, 9.999999999999999e22, 1e23, 0.1, 0.3, 0.1 + 0.2, 1 / 3,
+               12.0, -4.0, 0.003, 7 * 0.001, 2.0**52, 2.0**53 + 2, 2.0**-1022, 2.0**-1074,
+               math.pi, -math.e, 123456789012345678.0, 0.5, 1e-5, 99999999999999990.0]
+
+
+@pytest.mark.parametrize("extended", [True, False])
+def test_csv_cells_read_back_as_the_same_floats(monkeypatch, extended):
+    """format_csv: every float of every exponent (random bit patterns and the edges of
+    the decimal and binary ranges) reads back bit for bit with float(); at most 17
+    significant digits; rows and columns in order. ``extended=False``: the portable
+    path for a long double without a 64-bit significand."""
+    monkeypatch.setattr(cli, "_EXTENDED", extended)
+    values = np.concatenate([EDGE_FLOATS, -np.array(EDGE_FLOATS),
+                             _floats_from_bits(30_000 if extended else 3_000, 1),
+                             np.random.default_rng(2).standard_normal(10_000) * 10.0,
+                             np.arange(10_000) * 1e-3])
+    values = values[:len(values) // 3 * 3]
+    table = {"a": values[0::3], "b": values[1::3], "c": values[2::3]}
+    lines = cli.format_csv(table).decode("ascii").splitlines()
+    assert lines[0] == "a,b,c" and len(lines) == len(values) // 3 + 1
+    cells = [cell for line in lines[1:] for cell in line.split(",")]
+    assert [struct.pack("<d", float(cell)) for cell in cells] == [
+        struct.pack("<d", value) for value in np.column_stack(list(table.values())).ravel()]
+    for cell in cells:
+        mantissa = cell.lstrip("-").split("e")[0].replace(".", "").lstrip("0")
+        assert len(mantissa) <= 17, cell
+
+
+def test_csv_cells_drop_trailing_zeros():
+    """A float whose correctly rounded 17-digit decimal ends in zeros is written without
+    them; 1e300's does not (the float is 1.00000000000000005e300)."""
+    text = cli.format_csv({"x": [0.0, -0.0, 12.0, 0.5, 1e-3, -4.0, 1e300, 0.25]}).decode()
+    assert text.splitlines() == ["x", "0", "-0", "1.2e+01", "5e-01", "1e-03", "-4e+00",
+                                 "1.0000000000000001e+300", "2.5e-01"]
+
+
 def test_plot_writes_png(capsys, tmp_path):
-    """--plot: a non-empty PNG."""
-    path = tmp_path / "trajectory.png"
-    assert run(capsys, "simulate", "bicycle", "sine", "--t-final", SHORT, "--plot",
-               str(path))[0] == 0
-    assert path.read_bytes().startswith(b"\x89PNG\r\n\x1a\n") and path.stat().st_size > 1000
+    """--plot: a non-empty PNG, also without a suffix (the file named, not name.png)."""
+    for name in ("trajectory.png", "trajectory"):
+        path = tmp_path / name
+        assert run(capsys, "simulate", "bicycle", "sine", "--t-final", SHORT, "--plot",
+                   str(path))[0] == 0
+        assert path.read_bytes().startswith(b"\x89PNG\r\n\x1a\n") and path.stat().st_size > 1000
+    assert files_in(tmp_path) == ["trajectory", "trajectory.png"]
+
+
+def test_plot_format_from_suffix(capsys, tmp_path):
+    """--plot run.pdf and run.svg: the format of the suffix."""
+    for name, magic in (("run.pdf", b"%PDF"), ("run.SVG", b"<?xml")):
+        assert run(capsys, "simulate", "unicycle", "sine", "--t-final", TINY, "--plot",
+                   str(tmp_path / name))[0] == 0
+        assert (tmp_path / name).read_bytes().startswith(magic)
+
+
+def test_drawn_samples_stay_within_a_pixel():
+    """The trajectory figure draws a few thousand of the 20 001 samples: the first, the
+    last, every whole second, and every dropped sample lies within 1/DRAWN of the
+    figure's extent of the chord between the drawn samples around it (its distance to
+    the segment, computed here), for the vehicle and the reference."""
+    result = flatnr.simulate("bicycle", "sine", 30.0, 0.8, t_final=20.0)
+    index = cli.drawn_samples(result)
+    assert len(index) < len(result.t) / 2
+    assert {0, len(result.t) - 1} | set(range(0, len(result.t), 1000)) <= set(index.tolist())
+    paths = [np.column_stack([result.state("px"), result.state("py")]), result.r]
+    span = np.ptp(np.concatenate(paths), axis=0).max()
+    after = np.searchsorted(index, np.arange(len(result.t)))
+    before = np.clip(after - 1, 0, None)
+    after = np.clip(after, 0, len(index) - 1)
+    for path in paths:
+        a, b = path[index[before]], path[index[after]]
+        chord = b - a
+        length = np.maximum(np.einsum("ij,ij->i", chord, chord), 1e-300)
+        s = np.clip(np.einsum("ij,ij->i", path - a, chord) / length, 0.0, 1.0)
+        distance = np.hypot(*(path - a - s[:, None] * chord).T)
+        assert distance.max() <= span / cli.DRAWN
 
 
 @pytest.mark.parametrize("argv, names", [
-    (["unicycle", "sine", "--v0", "0"], "v0"),
-    (["bicycle", "sine", "--v0", "0"], "v0"),
-    (["bicycle", "sine", "--delta0", str(np.pi / 2)], "delta0"),
-    (["unicycle", "sine", "--delta0", "0.1"], "delta0"),
-    (["unicycle", "sine", "--dt", "0"], "dt"),
-    (["unicycle", "sine", "--T", "-1"], "T"),
-    (["unicycle", "sine", "--dt", "0.5"], "dt"),
-    (["unicycle", "sine", "--alpha", "nan"], "alpha"),
-    (["unicycle", "sine", "--t-final", "0"], "t_final"),
-    (["unicycle", "sine", "--alpha", "1e6", "--t-final", SHORT], "diverged"),
-    (["unicycle", "sine", "--t-final", SHORT, "--csv", "/nonexistent/run.csv"], "run.csv"),
+    (["unicycle", "sine", "--v0", "0"], ["argument --v0"]),
+    (["bicycle", "sine", "--v0", "0"], ["argument --v0"]),
+    (["bicycle", "sine", "--delta0", str(np.pi / 2)], ["argument --delta0"]),
+    (["unicycle", "sine", "--delta0", "0.1"], ["argument --delta0", "unicycle"]),
+    (["unicycle", "sine", "--dt", "0"], ["argument --dt"]),
+    (["unicycle", "sine", "--T", "-1"], ["argument --T"]),
+    (["unicycle", "sine", "--dt", "0.5"], ["argument --dt"]),
+    (["unicycle", "sine", "--alpha", "nan"], ["argument --alpha"]),
+    (["unicycle", "sine", "--t-final", "0"], ["argument --t-final"]),
+    (["unicycle", "sine", "--t-final", "inf"], ["argument --t-final"]),
+    (["unicycle", "sine", "--alpha", "1e6", "--t-final", SHORT], ["diverged", "--alpha 1000000.0"]),
+    (["unicycle", "sine", "--dt", "1e-15", "--T", "1e-3"], ["argument --t-final/--dt", "memory"]),
+    (["unicycle", "sine", "--t-final", SHORT, "--csv", "/nonexistent/run.csv"],
+     ["argument --csv", "run.csv"]),
 ])
 def test_flatnr_errors_are_one_line(capsys, argv, names):
-    """ParameterError, TrajectoryError, OSError: ``flatnr: error: <message>``, status 2."""
-    status, out, err = run(capsys, "simulate", *argv)
-    assert (status, out) == (2, "")
-    assert err.startswith("flatnr: error: ") and err.count("\n") == 1 and names in err
+    """ParameterError (named by its option), TrajectoryError (with the run's options), a
+    run too large for memory, a bad path: ``flatnr: error: <message>``, status 2."""
+    assert_one_line_error(*run(capsys, "simulate", *argv), *names)
+
+
+@pytest.mark.xfail(strict=True, reason="needs the API check")
+def test_zero_step_run_is_refused(capsys):
+    """t_final < dt takes no step: refused (by flatnr.simulate), not summarised."""
+    status, out, err = run(capsys, "simulate", "bicycle", "spiral", "--dt", "0.1",
+                           "--t-final", "0.05")
+    assert_one_line_error(status, out, err)
+    assert "--t-final" in err or "--dt" in err
+
+
+@pytest.mark.parametrize("options", [[], ["--json"]])
+def test_non_finite_result_is_an_error(capsys, tmp_path, options):
+    """--px0 1e300: |r - p| overflows to inf; that is an error naming the run's options,
+    not a summary, and nothing is written."""
+    status, out, err = run(capsys, "simulate", "unicycle", "sine", "--px0", "1e300",
+                           "--t-final", TINY, "--csv", str(tmp_path / "r.csv"), "--plot",
+                           str(tmp_path / "r.png"), *options)
+    assert_one_line_error(status, out, err, "--px0 1e+300", "error")
+    assert files_in(tmp_path) == []
+
+
+def test_non_finite_sample_anywhere_is_an_error(capsys, monkeypatch):
+    """A non-finite input at the last sample (the summary itself finite): an error naming
+    the column and the time."""
+    real = flatnr.simulate
+
+    def simulate(*args, **kwargs):
+        result = real(*args, **kwargs)
+        result.inputs[-1, 1] = -np.inf
+        return result
+
+    monkeypatch.setattr(cli, "simulate", simulate)
+    status, out, err = run(capsys, "simulate", "unicycle", "sine", "--t-final", TINY)
+    assert_one_line_error(status, out, err, "omega is -inf at t = 0.05 s", "--t-final 0.05")
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--px0", "-1"), ("--px0", "-1.5"), ("--px0", "-.5"), ("--px0", "-1e3"),
+    ("--px0", "-1.2E+1"), ("--px0", "-1.2e1"), ("--py0", "-4e-0"), ("--theta0", "-1_0.5"),
+])
+def test_negative_numbers_after_a_space(capsys, option, value):
+    """A negative number in any notation is the option's value, not an option."""
+    status, out, err = run(capsys, "simulate", "unicycle", "sine", option, value, "--t-final",
+                           TINY, "--json")
+    assert (status, err) == (0, "")
+    assert json.loads(out)["parameters"]["initial_state"][option[2:-1]] == float(value)
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--px0", "-inf"), ("--px0", "-INFINITY"), ("--v0", "-nan"), ("--alpha", "-1"),
+    ("--T", "-2e-2"), ("--dt", "-1e-3"), ("--t-final", "-.5"),
+])
+def test_negative_numbers_refused_by_the_value_check(capsys, option, value):
+    """A negative or non-finite value the model refuses: one line naming the option."""
+    assert_one_line_error(*run(capsys, "simulate", "unicycle", "sine", option, value),
+                          f"argument {option}")
 
 
 @pytest.mark.parametrize("argv, names", [
-    (["simulate", "car", "sine"], "model"),
-    (["simulate", "unicycle", "circle"], "reference"),
-    (["simulate", "unicycle"], "reference"),
-    (["simulate", "unicycle", "sine", "--controller", "pid"], "--controller"),
-    (["simulate", "unicycle", "sine", "--method", "rk4"], "--method"),
-    (["simulate", "unicycle", "sine", "--alpha", "fast"], "--alpha"),
-    (["simulate", "unicycle", "sine", "--foo"], "--foo"),
-    (["figures"], "outdir"),
-    (["draw"], "COMMAND"),
-    ([], "COMMAND"),
+    (["simulate", "car", "sine"], ["argument model", "'unicycle'", "'bicycle'"]),
+    (["simulate", "unicycle", "circle"], ["argument reference", "'sine'", "'spiral'"]),
+    (["simulate", "unicycle"], ["reference"]),
+    (["simulate", "unicycle", "sine", "--controller", "foo"],
+     ["argument --controller", *(f"'{c}'" for c in flatnr.CONTROLLERS)]),
+    (["simulate", "unicycle", "sine", "--method", "rk4"],
+     ["argument --method", "'euler'", "'accurate'"]),
+    (["simulate", "unicycle", "sine", "--alpha", "fast"], ["argument --alpha", "'fast'"]),
+    (["simulate", "unicycle", "sine", "--alpha"], ["argument --alpha", "expected one"]),
+    (["simulate", "unicycle", "sine", "--foo"], ["--foo"]),
+    (["simulate", "unicycle", "sine", "--t", "5"], ["--t"]),
+    (["simulate", "unicycle", "sine", "-1e3"], ["-1e3"]),
+    (["simulate", "unicycle", "sine", "--oops\nagain\r\u2028"], ["--oops\\nagain\\r\\u2028"]),
+    (["figures"], ["outdir"]),
+    (["draw"], ["argument COMMAND", "'simulate'", "'figures'", "'bench'"]),
+    ([], ["COMMAND"]),
 ])
 def test_argparse_errors(capsys, argv, names):
-    """argparse's errors: usage, then one error line; status 2, no traceback."""
-    status, out, err = run(capsys, *argv)
-    assert (status, out) == (2, "")
-    assert err.startswith("usage: flatnr") and "Traceback" not in err
-    assert err.splitlines()[-1].startswith(("flatnr: error: ", "flatnr simulate: error: ",
-                                            "flatnr figures: error: "))
-    assert names in err.splitlines()[-1]
+    """Every argparse error (bad choice with the valid ones, missing argument, bad float,
+    unknown or abbreviated option): one line ``flatnr: error: …``, status 2; line breaks
+    in an argument are escaped."""
+    assert_one_line_error(*run(capsys, *argv), *names)
+
+
+def _refused_initial_values(model):
+    """The initial-value options that flatnr.simulate refuses for ``model`` (asked)."""
+    refused = []
+    for key in cli.INITIAL:
+        try:
+            flatnr.simulate(model, "sine", 100.0, 0.5, dt=0.1, t_final=0.1, **{key: 0.3})
+        except flatnr.ParameterError as error:
+            if "not an initial state" in str(error):
+                refused.append(key)
+    return refused
 
 
 def test_help(capsys):
-    """--help lists the commands; simulate --help the paper's α and T per model."""
+    """--help lists the commands; simulate --help the paper's α and T per model, and per
+    model the initial values it takes, which are the ones flatnr.simulate accepts: an
+    option only some models take says which ("bicycle only")."""
     status, out, _ = run(capsys, "--help")
     assert status == 0 and all(command in out for command in ("simulate", "figures", "bench"))
     status, out, _ = run(capsys, "simulate", "--help")
     words = " ".join(out.split())
-    assert status == 0 and "unicycle 100, bicycle 30" in words and "--delta0" in words
+    assert status == 0 and "unicycle 100, bicycle 30" in words
+    refused = {name: _refused_initial_values(name) for name in flatnr.MODELS}
+    assert refused["unicycle"] == ["delta0", "a0"] and refused["bicycle"] == []
+    lines = out.splitlines()
+    table = lines[lines.index("initial values per model (any other is refused):") + 1:]
+    for name in flatnr.MODELS:
+        row = next(line.split() for line in table if line.split()[:1] == [name])
+        assert row[1:] == [f"--{key}" for key in cli.INITIAL if key not in refused[name]]
+    for key in cli.INITIAL:
+        owners = [name for name in flatnr.MODELS if key not in refused[name]]
+        options = words[words.index("options:"):]
+        entry = options[options.index(f"--{key} X"):].split(" --")[0]
+        assert (" and ".join(owners) + " only" in entry) == (len(owners) < len(flatnr.MODELS))
+    assert "default: sine 12, spiral -12 (the reference's start)" in words
+    assert "initial theta, every model; default: 1.5708" in words
+
+
+def test_nothing_is_written_by_default(capsys, tmp_path, monkeypatch):
+    """Without --csv or --plot, simulate writes no file (here: none in the working
+    directory), and the CLI has no default output path."""
+    monkeypatch.chdir(tmp_path)
+    assert run(capsys, "simulate", "bicycle", "sine", "--t-final", TINY)[0] == 0
+    assert files_in(tmp_path) == []
+    defaults = cli._parser().parse_args(["simulate", "unicycle", "sine"])
+    assert (defaults.csv, defaults.plot, defaults.every) == (None, None, None)
+
+
+@pytest.mark.parametrize("outputs, names", [
+    ({"--csv": "r.csv", "--plot": "nodir/r.png"}, ["argument --plot", "does not exist"]),
+    ({"--csv": "nodir/r.csv", "--plot": "r.png"}, ["argument --csv", "does not exist"]),
+    ({"--csv": "r.csv/x.csv"}, ["argument --csv", "does not exist"]),
+    ({"--plot": "sub"}, ["argument --plot", "is a directory"]),
+    ({"--csv": "."}, ["argument --csv", "is a directory"]),
+    ({"--csv": ""}, ["argument --csv", "empty"]),
+    ({"--csv": "same", "--plot": "same"}, ["argument --plot", "same file as --csv"]),
+    ({"--csv": "link.png", "--plot": "sub/../link.png"}, ["same file"]),
+    ({"--plot": "r.txt"}, ["argument --plot", "'txt'", "png"]),
+    ({"--plot": "r.pgf"}, ["argument --plot", "LaTeX"]),
+    ({"--csv": "fifo"}, ["argument --csv", "not a regular file"]),
+    ({"--csv": "x" * 300}, ["argument --csv", "File name too long"]),
+    ({"--plot": "x" * 252 + ".png"}, ["argument --plot", "File name too long"]),
+])
+def test_output_paths_are_checked_before_simulating(capsys, tmp_path, no_simulation, outputs,
+                                                    names):
+    """Every output path is checked first (the simulation is a failing stub here): its
+    directory exists, it is not a directory nor a special file, its name fits, the
+    figure format is known, the two differ. Nothing is written."""
+    (tmp_path / "sub").mkdir()
+    os.mkfifo(tmp_path / "fifo")
+    before = files_in(tmp_path)
+    argv = [value for option, name in outputs.items()
+            for value in (option, name if name in ("", ".") else str(tmp_path / name))]
+    status, out, err = run(capsys, "simulate", "unicycle", "sine", *argv)
+    assert_one_line_error(status, out, err, *names)
+    assert files_in(tmp_path) == before
+
+
+def test_unwritable_directory_is_refused(capsys, tmp_path, no_simulation, monkeypatch):
+    """A directory the user may not write to (os.access says so; root may write
+    anywhere, so os.access is asked here through a stub)."""
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda path, mode: Path(path).resolve()
+                        != tmp_path.resolve() and real(path, mode))
+    status, out, err = run(capsys, "simulate", "unicycle", "sine", "--csv",
+                           str(tmp_path / "r.csv"))
+    assert_one_line_error(status, out, err, "argument --csv", "not writable")
+
+
+def test_failed_second_write_leaves_nothing(capsys, tmp_path, monkeypatch):
+    """The figure fails after the CSV was written (disk full): no r.csv, no temporary
+    file, and a file that was at r.csv before keeps its content."""
+    (tmp_path / "old.csv").write_text("old\n")
+
+    def plot(result, stream, format):
+        stream.write(b"partial")
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(cli, "_plot", plot)
+    for name in ("r.csv", "old.csv"):
+        status, out, err = run(capsys, "simulate", "unicycle", "sine", "--t-final", TINY,
+                               "--csv", str(tmp_path / name), "--plot", str(tmp_path / "r.png"))
+        assert_one_line_error(status, out, err, "argument --plot", "No space left on device")
+        assert files_in(tmp_path) == ["old.csv"]
+        assert (tmp_path / "old.csv").read_text() == "old\n"
+
+
+def test_failed_rename_leaves_nothing(capsys, tmp_path, monkeypatch):
+    """The second rename fails after the first succeeded: the first file is removed
+    again, no temporary file is left."""
+    real = os.replace
+    calls = []
+
+    def replace(source, target):
+        calls.append(target)
+        if len(calls) == 2:
+            raise OSError(errno.EIO, os.strerror(errno.EIO))
+        real(source, target)
+
+    monkeypatch.setattr(os, "replace", replace)
+    status, out, err = run(capsys, "simulate", "unicycle", "sine", "--t-final", TINY, "--csv",
+                           str(tmp_path / "r.csv"), "--plot", str(tmp_path / "r.png"))
+    assert_one_line_error(status, out, err, "argument --plot")
+    assert len(calls) == 2 and files_in(tmp_path) == []
+
+
+def test_written_files_replace_and_have_the_mode_of_a_new_file(capsys, tmp_path):
+    """Both files appear together, an existing file is replaced, and the files get the
+    mode open() gives a new file (0666 less the umask), not the temporary file's 0600."""
+    (tmp_path / "r.csv").write_text("old\n")
+    reference = tmp_path / "reference"
+    reference.write_text("")
+    assert run(capsys, "simulate", "unicycle", "sine", "--t-final", TINY, "--csv",
+               str(tmp_path / "r.csv"), "--plot", str(tmp_path / "r.png"))[0] == 0
+    assert files_in(tmp_path) == ["r.csv", "r.png", "reference"]
+    assert (tmp_path / "r.csv").read_text().startswith("t,px,py")
+    for name in ("r.csv", "r.png"):
+        assert (tmp_path / name).stat().st_mode == reference.stat().st_mode
 
 
 def test_bench_delegates(capsys, monkeypatch):
-    """bench: the remaining arguments go to flatnr.bench.main, its status is returned."""
+    """bench: the remaining arguments go to flatnr.bench.main verbatim (--repeats 0 and
+    negative numbers included), its status is returned."""
     import flatnr.bench
 
     calls = []
     monkeypatch.setattr(flatnr.bench, "main", lambda argv: calls.append(argv) or 3)
     assert run(capsys, "bench", "--repeats", "1", "--output", "x.json")[0] == 3
-    assert calls == [["--repeats", "1", "--output", "x.json"]]
+    assert run(capsys, "bench", "--repeats", "0", "--batch-repeats", "-1")[0] == 3
+    assert calls == [["--repeats", "1", "--output", "x.json"],
+                     ["--repeats", "0", "--batch-repeats", "-1"]]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("flatnr.figures") is None,
-                    reason="flatnr.figures is not written yet (another engineer's file)")
-@pytest.mark.parametrize("options, t_final", [([], None), (["--t-final", "5"], 5.0)])
-def test_figures_delegates_with_progress(capsys, monkeypatch, tmp_path, options, t_final):
+@pytest.mark.xfail(strict=True, reason="needs the check in flatnr.bench's parser")
+@pytest.mark.parametrize("option", ["--repeats", "--batch-repeats"])
+def test_bench_refuses_zero_repeats(capsys, monkeypatch, tmp_path, option):
+    """bench --repeats 0: refused with status 2 naming the option, nothing run (today
+    flatnr.bench.main runs max(1, repeats))."""
+    import flatnr.bench
+
+    def run_bench(*args):
+        raise AssertionError("the benchmark ran")
+
+    monkeypatch.setattr(flatnr.bench, "run", run_bench)
+    status, out, err = run(capsys, "bench", option, "0", "--output", str(tmp_path / "b.json"))
+    assert status == 2 and option in err.splitlines()[-1]
+    assert files_in(tmp_path) == []
+
+
+def test_figures_delegates_with_progress(capsys, monkeypatch, tmp_path):
     """figures OUTDIR: flatnr.figures.write_all(OUTDIR, PNG and PDF) with a progress bar on
     stderr (write_all is replaced here: the real figures take about 20 s even at
     --t-final 2)."""
@@ -195,16 +554,45 @@ def test_figures_delegates_with_progress(capsys, monkeypatch, tmp_path, options,
         return [outdir / "a.png", outdir / "a.pdf"]
 
     monkeypatch.setattr(flatnr.figures, "write_all", write_all)
-    status, out, err = run(capsys, "figures", str(tmp_path), *options)
-    assert (status, out) == (0, f"wrote 2 files to {tmp_path}\n")
-    assert calls == [(tmp_path, ("png", "pdf"), t_final)]
-    assert err.count("\r") == 3 and "3/3 figure3" in err and err.endswith("\n")
-    assert "[" + "#" * 30 + "]" in err and "[" + "#" * 10 + "." * 20 + "] 1/3" in err
+    for options, t_final in (([], None), (["--t-final", "5"], 5.0)):
+        status, out, err = run(capsys, "figures", str(tmp_path / "new"), *options)
+        assert (status, out) == (0, f"wrote 2 files to {tmp_path / 'new'}\n")
+        assert calls.pop() == (tmp_path / "new", ("png", "pdf"), t_final)
+        assert err.count("\r") == 3 and "3/3 figure3" in err and err.endswith("\n")
+        assert "[" + "#" * 30 + "]" in err and "[" + "#" * 10 + "." * 20 + "] 1/3" in err
 
 
-def test_subprocess():
+@pytest.mark.parametrize("outdir, names", [("file", ["argument outdir", "not a directory"]),
+                                           ("file/sub", ["argument outdir", "not a directory"]),
+                                           ("", ["argument outdir"])])
+def test_figures_checks_outdir_first(capsys, monkeypatch, tmp_path, outdir, names):
+    """figures: an output directory that cannot be one is refused before any figure."""
+    import flatnr.figures
+
+    monkeypatch.setattr(flatnr.figures, "write_all", lambda *args, **kwargs: 1 / 0)
+    (tmp_path / "file").write_text("")
+    status, out, err = run(capsys, "figures", str(tmp_path / outdir) if outdir else "")
+    assert_one_line_error(status, out, err, *names)
+
+
+def test_figures_t_final_is_checked(capsys, tmp_path):
+    """figures --t-final -1: flatnr.figures' check, as one line naming --t-final; the
+    output directory is not created."""
+    status, out, err = run(capsys, "figures", str(tmp_path / "new"), "--t-final", "-1")
+    assert_one_line_error(status, out, err, "argument --t-final")
+    assert files_in(tmp_path) == []
+
+
+def test_initial_keywords_cover_every_model():
+    """INITIAL: the initial-value keywords of both models, each once."""
+    keys = [initial_keyword(c) for model in flatnr.MODELS.values() for c in model.z]
+    assert sorted(cli.INITIAL) == sorted(set(keys)) and len(cli.INITIAL) == len(set(keys))
+
+
+def test_subprocess(tmp_path):
     """``python -m flatnr simulate … --json``: status 0 and the in-process document; a bad
-    argument: status 2 and one line on stderr."""
+    argument: status 2 and one line on stderr; the §V bicycle run with --csv and --plot
+    end to end."""
     command = [sys.executable, "-m", "flatnr", "simulate", "unicycle", "sine"]
     done = subprocess.run([*command, "--t-final", SHORT, "--json"], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)
@@ -216,4 +604,11 @@ def test_subprocess():
     failed = subprocess.run([*command, "--v0", "0"], cwd=ROOT, capture_output=True, text=True,
                             timeout=120)
     assert (failed.returncode, failed.stdout) == (2, "")
-    assert failed.stderr.startswith("flatnr: error: v0: ") and failed.stderr.count("\n") == 1
+    assert failed.stderr.startswith("flatnr: error: argument --v0: ")
+    assert failed.stderr.count("\n") == 1
+    whole = subprocess.run([sys.executable, "-m", "flatnr", "simulate", "bicycle", "sine",
+                            "--csv", "F", "--plot", "G"], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=300)
+    assert (whole.returncode, whole.stderr) == (0, "")
+    assert files_in(tmp_path) == ["F", "G"]
+    assert len((tmp_path / "F").read_text().splitlines()) == 100_002
