@@ -34,15 +34,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .flat import CONTROLLERS, ParameterError
+from .controllers import CONTROLLERS
+from .errors import ParameterError, TrajectoryError
+from .model import initial_keyword
+from .paper import MODELS, setting
 from .references import REFERENCES
-from .simulate import METHODS, MODELS, TrajectoryError, initial_keyword, simulate
+from .simulation import METHODS, simulate
 
 AFTER = 20.0
 """Start of the window of the maximum error (s): §V's transients are over by then."""
 REFERENCE_COLUMNS = ("rx", "ry")
 """CSV names of the components of the (planar) reference r(t)."""
-INITIAL = tuple(dict.fromkeys(initial_keyword(c) for model in MODELS.values() for c in model.z))
+INITIAL = tuple(dict.fromkeys(initial_keyword(c) for model in MODELS.values()
+                              for c in model.chain.z))
 """The initial-value keywords of :func:`flatnr.simulate` over all models (px0 … a0)."""
 POSITIONALS = ("model", "reference", "outdir")
 """Parameters that are positional arguments on the command line."""
@@ -93,11 +97,11 @@ def _parameter_message(error):
 
 
 def _paper(attribute):
-    return ", ".join(f"{name} {getattr(model, attribute):g}" for name, model in MODELS.items())
+    return ", ".join(f"{name} {getattr(setting(name), attribute):g}" for name in MODELS)
 
 
 def _initial_keys(model):
-    return [initial_keyword(c) for c in model.z]
+    return [initial_keyword(c) for c in model.chain.z]
 
 
 @functools.cache
@@ -108,9 +112,10 @@ def _starts():
 
 def _default(model, key):
     """The default of the initial value ``key`` of ``model``, as help text."""
-    component = model.z[_initial_keys(model).index(key)]
-    if component in model.initial:
-        return f"{float(model.initial[component]):g}"
+    component = model.chain.z[_initial_keys(model).index(key)]
+    defaults = setting(model).initial
+    if component in defaults:
+        return f"{float(defaults[component]):g}"
     flat = list(model.flat_output)
     if component in flat:
         index = flat.index(component)
@@ -166,9 +171,9 @@ def _parser():
     run.add_argument("model", choices=MODELS, help="the vehicle")
     run.add_argument("reference", choices=REFERENCES, help="the reference r(t)")
     run.add_argument("--alpha", type=float,
-                     help=f"speedup (default: the paper's, {_paper('paper_alpha')})")
+                     help=f"speedup (default: the paper's, {_paper('alpha')})")
     run.add_argument("--T", type=float,
-                     help=f"prediction horizon in s (default: the paper's, {_paper('paper_T')})")
+                     help=f"prediction horizon in s (default: the paper's, {_paper('T')})")
     run.add_argument("--dt", type=float, default=_DEFAULTS["dt"].default,
                      help="Euler step in s (default %(default)s)")
     run.add_argument("--t-final", type=float, default=_DEFAULTS["t_final"].default,
@@ -495,8 +500,8 @@ def _simulate(arguments):
     model = MODELS[arguments.model]
     initial = {key: getattr(arguments, key) for key in INITIAL
                if getattr(arguments, key) is not None}
-    alpha = model.paper_alpha if arguments.alpha is None else arguments.alpha
-    T = model.paper_T if arguments.T is None else arguments.T
+    alpha = setting(model).alpha if arguments.alpha is None else arguments.alpha
+    T = setting(model).T if arguments.T is None else arguments.T
     start = time.perf_counter()
     try:
         with np.errstate(all="ignore"):

@@ -19,7 +19,7 @@ import pytest
 
 import flatnr
 from flatnr import cli
-from flatnr.simulate import initial_keyword
+from flatnr.model import initial_keyword
 
 SHORT = "2"
 """The horizon of the fast runs (s)."""
@@ -69,12 +69,12 @@ def test_json_summary_matches_simulate(capsys, argv, model, reference, initial):
     status, out, err = run(capsys, "simulate", *argv, "--t-final", SHORT, "--json")
     assert (status, err) == (0, "")
     document = json.loads(out)
-    chosen = flatnr.get_model(model)
-    expected = flatnr.simulate(model, reference, flatnr.paper.setting(chosen).alpha, flatnr.paper.setting(chosen).T,
-                               t_final=float(SHORT), **initial)
+    chosen = flatnr.paper.setting(model)
+    expected = flatnr.simulate(model, reference, chosen.alpha, chosen.T, t_final=float(SHORT),
+                               **initial)
     assert document["model"] == model and document["reference"] == reference
     assert document["parameters"] == {
-        "alpha": flatnr.paper.setting(chosen).alpha, "T": flatnr.paper.setting(chosen).T, "dt": 1e-3, "t_final": 2.0,
+        "alpha": chosen.alpha, "T": chosen.T, "dt": 1e-3, "t_final": 2.0,
         "controller": "flat", "method": "euler",
         "initial_state": dict(zip(expected.z_names, expected.z[0].tolist(), strict=True))}
     for key, value in initial.items():
@@ -117,9 +117,8 @@ def test_csv(capsys, tmp_path, model):
     exactly."""
     path = tmp_path / "run.csv"
     assert run(capsys, "simulate", model, "sine", "--t-final", SHORT, "--csv", str(path))[0] == 0
-    chosen = flatnr.get_model(model)
-    expected = flatnr.simulate(model, "sine", flatnr.paper.setting(chosen).alpha, flatnr.paper.setting(chosen).T,
-                               t_final=float(SHORT))
+    chosen = flatnr.paper.setting(model)
+    expected = flatnr.simulate(model, "sine", chosen.alpha, chosen.T, t_final=float(SHORT))
     header = path.read_text().splitlines()[0].split(",")
     inputs = [name for name in expected.input_names if name not in expected.z_names]
     assert header == ["t", *expected.z_names, *inputs, "rx", "ry", "error"]
@@ -392,18 +391,18 @@ def test_help(capsys):
     status, out, _ = run(capsys, "simulate", "--help")
     words = " ".join(out.split())
     assert status == 0 and "unicycle 100, bicycle 30" in words
-    refused = {name: _refused_initial_values(name) for name in flatnr.MODELS}
+    refused = {name: _refused_initial_values(name) for name in flatnr.paper.MODELS}
     assert refused["unicycle"] == ["delta0", "a0"] and refused["bicycle"] == []
     lines = out.splitlines()
     table = lines[lines.index("initial values per model (any other is refused):") + 1:]
-    for name in flatnr.MODELS:
+    for name in flatnr.paper.MODELS:
         row = next(line.split() for line in table if line.split()[:1] == [name])
         assert row[1:] == [f"--{key}" for key in cli.INITIAL if key not in refused[name]]
     for key in cli.INITIAL:
-        owners = [name for name in flatnr.MODELS if key not in refused[name]]
+        owners = [name for name in flatnr.paper.MODELS if key not in refused[name]]
         options = words[words.index("options:"):]
         entry = options[options.index(f"--{key} X"):].split(" --")[0]
-        assert (" and ".join(owners) + " only" in entry) == (len(owners) < len(flatnr.MODELS))
+        assert (" and ".join(owners) + " only" in entry) == (len(owners) < len(flatnr.paper.MODELS))
     assert "default: sine 12, spiral -12 (the reference's start)" in words
     assert "initial theta, every model; default: 1.5708" in words
 
@@ -585,7 +584,7 @@ def test_figures_t_final_is_checked(capsys, tmp_path):
 
 def test_initial_keywords_cover_every_model():
     """INITIAL: the initial-value keywords of both models, each once."""
-    keys = [initial_keyword(c) for model in flatnr.MODELS.values() for c in model.z]
+    keys = [initial_keyword(c) for model in flatnr.paper.MODELS.values() for c in model.chain.z]
     assert sorted(cli.INITIAL) == sorted(set(keys)) and len(cli.INITIAL) == len(set(keys))
 
 
