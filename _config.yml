@@ -35,6 +35,8 @@ html:
 sphinx:
   extra_extensions:
     - sphinx_proof
+    - sphinx.ext.autodoc   # book/api.md: the reference pages from flatnr's docstrings
+    - numpydoc
   local_extensions:
     book_site: book/_ext
   config:
@@ -45,3 +47,10 @@ sphinx:
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     nb_ipywidgets_js: {}   # no widget JavaScript from a CDN: the site must work offline
+    # book/api.md: autodoc documents the class members; numpydoc only formats the sections.
+    numpydoc_show_class_members: false
+    numpydoc_class_members_toctree: false
+    # No intersphinx (the build is offline): types of other packages named in flatnr's
+    # docstrings stay unresolved. Only those are ignored, never flatnr's own names.
+    nitpick_ignore_regex:
+      - [py:class, "(numpy|np|scipy|sympy|sp|control|ct|matplotlib|numba)(\\..+)?"]

@@ -26,5 +26,6 @@ parts:
       - file: notebooks/02_appendix_p_alpha
   - caption: Back matter
     chapters:
+      - file: book/api
       - file: book/references
       - file: book/status

@@ -13,6 +13,8 @@ Quick start::
 
 A model is a :class:`FlatModel` declared in sympy (see :mod:`flatnr.unicycle`);
 its flat chain is ``model.chain``, its controllers ``model.controllers``.
+Every public name is documented on the book's API reference page (``book/api.md``,
+``_build/html/book/api.html`` once the book is built).
 """
 
 from . import bicycle, chain_limits, paper, tracking_error, unicycle

@@ -128,8 +128,8 @@ def steady_errors(k, alpha, T, omega):
 def leading_order_errors(k, alpha, T, omega):
     """The leading order of :func:`steady_errors` for ωT << 1 and c = α (k+1)!/T^(k+1) large.
 
-        |r - p| ≈ ω^(k+2) T^(k+1)/(k+1)! · |1/α - T/(k+2)|,
-        |r - ŷ| ≈ ω^(k+2) T^(k+1)/(k+1)! · 1/α.
+        ``|r - p| ≈ ω^(k+2) T^(k+1)/(k+1)! · |1/α - T/(k+2)|``,
+        ``|r - ŷ| ≈ ω^(k+2) T^(k+1)/(k+1)! · 1/α``.
 
     The prediction error falls like 1/α (Proposition 3 with a rate); the tracking error is
     the prediction error minus the Taylor predictor's bias, which does not depend on α.
@@ -247,7 +247,7 @@ def euler_spectral_radius(k, alpha, T, dt):
     Returns
     -------
     float
-        max |eig(I + dt M)| (dimensionless).
+        ``max |eig(I + dt M)|`` (dimensionless).
 
     Raises
     ------
@@ -305,7 +305,7 @@ def euler_limit(k, T, dt):
 def euler_stable_interval(k, T, dt):
     """The interval of α on which the forward-Euler map of the order-k chain is stable.
 
-    A root of P_α crosses the boundary |1 + s dt| = 1 of Euler stability where
+    A root of P_α crosses the boundary ``|1 + s dt| = 1`` of Euler stability where
     s = (e^{iθ} - 1)/dt and α = -s^(k+2) T^(k+1) / ((k+1)! S_T(s)) is real and positive.
     The crossings are found on θ ∈ (0, π] (Brent's method on the sign changes of Im α(θ);
     θ = π is :func:`euler_limit`), and each interval between them is classified by

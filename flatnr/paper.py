@@ -1,10 +1,10 @@
 """The paper's scenarios (§IV, §V): its two models, gains, starts and printed formulas.
 
 A :class:`flatnr.FlatModel` needs none of this; the built-in models are looked up
-here by name (:func:`get_model`) and their paper settings by declaration
+here by name (:func:`flatnr.get_model`) and their paper settings by declaration
 (:func:`setting`), so that a user's model called "bicycle" with other dynamics has
 no paper setting. The references of §V, with their paper starts, are
-:func:`flatnr.references.sine` and :func:`flatnr.references.spiral`.
+:func:`flatnr.sine` and :func:`flatnr.spiral`.
 """
 
 from dataclasses import dataclass
