@@ -8,6 +8,8 @@ derivative Φ of the inputs uses. Inputs whose Φ does not reach y^(k+2) are ext
 inputs, split into x_d (Φ depends on ỹ only) and u_d (Φ depends on ν), Assumption 4.
 """
 
+from functools import cached_property
+
 import sympy as sp
 
 from .cache import derived
@@ -29,8 +31,13 @@ class FlatChain:
     def __repr__(self):
         return f"<FlatChain of the {self.model.name}: k = {self.k}>"
 
+    @cached_property
+    def _orders(self):
+        return {symbol: derivative_order(expression)
+                for symbol, expression in self.model.parametrisation.items()}
+
     def _order(self, symbol):
-        return derivative_order(self.model.parametrisation[symbol])
+        return self._orders[symbol]
 
     @property
     def m(self):
@@ -47,32 +54,32 @@ class FlatChain:
         """Chain order: ``ỹ = [y, …, y^(k)]``, ``ν = y^(k+1)``, k = r - 2 (§III)."""
         return self.r - 2
 
-    @property
+    @cached_property
     def extended_inputs(self):
         """Inputs whose Φ does not involve ``y^(k+2)``: they become states (dynamic extension)."""
         return tuple(u for u in self.model.inputs if self._order(u) < self.k + 2)
 
-    @property
+    @cached_property
     def recovered_inputs(self):
         """Inputs whose Φ involves ``y^(k+2)``: recovered from z and u̇_d."""
         return tuple(u for u in self.model.inputs if u not in self.extended_inputs)
 
-    @property
+    @cached_property
     def z(self):
         """Closed-loop state: model states, then extended inputs."""
         return self.model.states + self.extended_inputs
 
-    @property
+    @cached_property
     def x_d(self):
         """Components of z whose Φ depends on ỹ only (§III-C)."""
         return tuple(c for c in self.z if self._order(c) <= self.k)
 
-    @property
+    @cached_property
     def u_d(self):
         """Components of z whose Φ depends on ν (§III-C): the direct NR's input."""
         return tuple(c for c in self.z if self._order(c) == self.k + 1)
 
-    @property
+    @cached_property
     def controls(self):
         """Symbols of the applied controls u̇_d (``thetadot`` prints as θ̇)."""
         return tuple(sp.Symbol(f"{c.name}dot", real=True) for c in self.u_d)

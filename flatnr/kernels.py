@@ -112,6 +112,8 @@ def grid(times, out):
 
 _LOADED = {}
 """Imported generated modules by file name."""
+_BY_KEY = {}
+"""Imported generated modules by key and cache directory."""
 
 
 def _jitted(function, name):
@@ -122,8 +124,15 @@ def _jitted(function, name):
 
 
 def _load(key, generate):
-    """The generated module for ``key``: from the cache (verified), else ``generate()``d,
-    stored and imported."""
+    """The generated module for ``key``: imported before in this process, else from the cache
+    (verified), else ``generate()``d, stored and imported."""
+    directory = cache.directory()
+    if (key, directory) not in _BY_KEY:
+        _BY_KEY[key, directory] = _import(key, generate)
+    return _BY_KEY[key, directory]
+
+
+def _import(key, generate):
     path, _ = cache.memoize(f"{key}:{cache.source_version()}", lambda: generate().encode(), "py")
     if path.name not in _LOADED:
         verified = cache.entry(path.name)

@@ -31,6 +31,7 @@ class Reference:
                 raise ParameterError("start", f"give {m} coordinates, got {len(start)}")
         self.start = start
         self.expressions = expressions
+        self._key = None
 
     @property
     def position(self):
@@ -45,7 +46,9 @@ class Reference:
         if self.expressions is None:
             raise ParameterError("reference", "a reference from a callable has no expressions "
                                               "to generate code from")
-        return sp.srepr(self.expressions)
+        if self._key is None:
+            self._key = sp.srepr(self.expressions)
+        return self._key
 
     def __repr__(self):
         return f"<Reference {self.name}>"

@@ -211,6 +211,7 @@ def fresh_cache(tmp_path, monkeypatch):
     directory = tmp_path / "cache"
     monkeypatch.setenv("FLATNR_CACHE", str(directory))
     monkeypatch.setattr(kernels, "_LOADED", {})
+    monkeypatch.setattr(kernels, "_BY_KEY", {})
     return directory
 
 
@@ -234,6 +235,7 @@ def test_a_changed_entry_is_not_loaded(fresh_cache):
     with open(path, "a") as handle:
         handle.write("\nraise SystemExit('tampered')\n")
     kernels._LOADED.clear()
+    kernels._BY_KEY.clear()
     again = kernels.kernel(model, "flat")
     assert "tampered" not in open(again.__file__).read()
     assert again.euler is not None
