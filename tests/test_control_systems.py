@@ -21,7 +21,7 @@ from scipy.interpolate import CubicSpline
 import flatnr
 from flatnr import ParameterError, TrajectoryError
 from flatnr.control_systems import reference_from_trajectory, to_nlsys
-from flatnr.symbols import flat_output_derivatives, reference_ahead
+from flatnr.symbols import reference_ahead
 
 WHEELBASE = 3.0
 """The wheelbase of python-control's kinematic car example [m]."""
@@ -62,17 +62,6 @@ def kincar():
     return fs.FlatSystem(_kincar_forward, _kincar_reverse, _kincar_update, name="kincar",
                          states=["x", "y", "theta"], inputs=["v", "delta"],
                          outputs=["x", "y", "theta"])
-
-
-@pytest.fixture(scope="module")
-def point_mass():
-    """The planar point mass (k = 0): it has an equilibrium for a constant reference."""
-    p_x, p_y, v_x, v_y, a_x, a_y = sp.symbols("p_x p_y v_x v_y a_x a_y", real=True)
-    (y_1, y_2), (dy_1, dy_2), (ddy_1, ddy_2) = flat_output_derivatives(2, 2)
-    return flatnr.FlatModel(
-        "point mass", states=(p_x, p_y, v_x, v_y), inputs=(a_x, a_y),
-        dynamics=(v_x, v_y, a_x, a_y), flat_output=(p_x, p_y),
-        parametrisation={p_x: y_1, p_y: y_2, v_x: dy_1, v_y: dy_2, a_x: ddy_1, a_y: ddy_2})
 
 
 def _exact_jacobians(model, z, r_ahead, alpha, T):

@@ -11,13 +11,11 @@ import os
 
 import numpy as np
 import pytest
-import sympy as sp
 from numpy.testing import assert_allclose
 
 import flatnr
 from flatnr import cache, kernels
 from flatnr.simulation import SINGULAR_TOLERANCE, _initial_state
-from flatnr.symbols import flat_output_derivatives
 
 HORIZON = 2.0
 DT = 1e-3
@@ -81,16 +79,6 @@ def test_singular_set_and_overflow_are_the_same_errors():
     assert "became inf" in message or "became -inf" in message or "became nan" in message
 
 
-def point_mass():
-    """A planar point mass (k = 0): declared, it needs no new code."""
-    p_x, p_y, v_x, v_y, a_x, a_y = sp.symbols("p_x p_y v_x v_y a_x a_y", real=True)
-    (y_1, y_2), (dy_1, dy_2), (ddy_1, ddy_2) = flat_output_derivatives(2, 2)
-    return flatnr.FlatModel(
-        "point mass", states=(p_x, p_y, v_x, v_y), inputs=(a_x, a_y),
-        dynamics=(v_x, v_y, a_x, a_y), flat_output=(p_x, p_y),
-        parametrisation={p_x: y_1, p_y: y_2, v_x: dy_1, v_y: dy_2, a_x: ddy_1, a_y: ddy_2})
-
-
 def circle():
     return flatnr.Reference.from_callable(
         lambda t, order: [[math.cos(t), math.sin(t)], [-math.sin(t), math.cos(t)]][:order + 1],
@@ -98,11 +86,11 @@ def circle():
 
 
 @pytest.mark.parametrize("controller", ["flat", "direct", "modified"])
-def test_third_model_and_callable_reference(controller):
+def test_third_model_and_callable_reference(controller, point_mass):
     """A new FlatModel compiles from its declaration; a Python-callable reference is
     tabulated by numpy (it is not jittable)."""
     for reference in (flatnr.constant([1.0, -2.0]), circle()):
-        assert_same_run(point_mass(), reference, 4.0, 0.3, controller, px0=0.0, py0=0.0,
+        assert_same_run(point_mass, reference, 4.0, 0.3, controller, px0=0.0, py0=0.0,
                         vx0=0.0, vy0=0.0)
 
 
@@ -197,9 +185,9 @@ def test_fused_failures_are_the_grid_failures():
         assert_same_outcome(grid, fused)
 
 
-def test_callable_reference_takes_the_grid_path():
+def test_callable_reference_takes_the_grid_path(point_mass):
     """A Python-callable reference is tabulated (it cannot be fused): same run as the loop."""
-    result = assert_same_run(point_mass(), circle(), 4.0, 0.3, "flat", 0.5, px0=0.0, py0=0.0,
+    result = assert_same_run(point_mass, circle(), 4.0, 0.3, "flat", 0.5, px0=0.0, py0=0.0,
                              vx0=0.0, vy0=0.0)
     assert result.z.shape == (501, 4)
 
