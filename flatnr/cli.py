@@ -5,19 +5,21 @@ starts by default) and prints a summary, optionally writes the samples as CSV an
 the trajectory as a figure; ``figures`` regenerates every paper figure; ``bench``
 is :func:`flatnr.bench.main`.
 
-The contract of ``simulate`` and ``figures``: status 0 and a summary on success;
-any bad argument or failed run gives status 2, nothing on stdout and one line
+The contract of ``simulate``: status 0 and a summary on stdout on success; any bad
+argument or failed run gives status 2, nothing on stdout, one line
 ``flatnr: error: ...`` on stderr that names the argument, and writes nothing. The
-output paths are checked before the simulation; every file is written to a
-temporary file beside it, and all are renamed into place only once all are
-written. A run with a non-finite number among its results is a failed run.
-Numbers may be negative in any notation after a space (``--px0 -1.2e1``).
+output paths are checked before the simulation; every file is written to a temporary
+file beside it, and all are renamed into place only once all are written. A run with
+a non-finite number among its results is a failed run. ``figures`` checks its output
+directory first and reports errors the same way (after its progress bar, on a line of
+their own). Numbers may be negative in any notation after a space (``--px0 -1.2e1``).
+Options are not abbreviated; a repeated option takes its last value.
 
-The CSV cells are formatted by hand, vectorised (:func:`format_csv`): numpy and the
-standard library format one float at a time, which took most of the time of a
-100 001-row run. Each cell is the correctly rounded 17-significant-digit decimal
-of the sample with its trailing zeros dropped (``1.5e+00``, ``-3.0000000000000001e-03``),
-so that reading it back gives the same float.
+The CSV cells are formatted by hand, vectorised (:func:`format_csv`), as no library
+at hand does: numpy and the standard library format one float at a time, two to three
+times slower for the 1.1 million cells of a §V run. Each cell is the correctly rounded
+17-significant-digit decimal of the sample without trailing zeros (``1.5e+00``,
+``-3.0000000000000001e-03``), so that reading it back gives the same float.
 """
 
 import argparse
@@ -568,9 +570,19 @@ def _figures(arguments):
     _pyplot()
     from . import figures
 
+    open_line = []
+
+    def progress(done, total, name):
+        open_line[:] = [done < total]
+        progress_bar(done, total, name)
+
     try:
-        written = figures.write_all(outdir, formats=("png", "pdf"), progress=progress_bar,
-                                    t_final=arguments.t_final)
+        try:
+            written = figures.write_all(outdir, formats=("png", "pdf"), progress=progress,
+                                        t_final=arguments.t_final)
+        finally:
+            if any(open_line):
+                sys.stderr.write("\n")
     except ParameterError as error:
         raise CommandLineError(_parameter_message(error)) from None
     except TrajectoryError as error:

@@ -575,6 +575,23 @@ def test_figures_checks_outdir_first(capsys, monkeypatch, tmp_path, outdir, name
     assert_one_line_error(status, out, err, *names)
 
 
+def test_figures_error_after_the_progress_bar(capsys, monkeypatch, tmp_path):
+    """A run that fails half way through the figures: the error on a line of its own
+    after the unfinished progress bar."""
+    import flatnr.figures
+
+    def write_all(outdir, formats, progress, t_final):
+        progress(1, 3, "simulated one")
+        raise flatnr.TrajectoryError("the closed loop diverged", 1.0, None)
+
+    monkeypatch.setattr(flatnr.figures, "write_all", write_all)
+    status, out, err = run(capsys, "figures", str(tmp_path))
+    assert (status, out) == (2, "")
+    progress, error = err.split("\n")[:2]
+    assert progress.startswith("\r[") and "1/3 simulated one" in progress
+    assert error.startswith("flatnr: error: the closed loop diverged") and err.count("\n") == 2
+
+
 def test_figures_t_final_is_checked(capsys, tmp_path):
     """figures --t-final -1: flatnr.figures' check, as one line naming --t-final; the
     output directory is not created."""

@@ -1,0 +1,272 @@
+"""Fuzzing the command line (flatnr.cli) with hypothesis.
+
+Argument lists for ``simulate`` are built from the options of the real parser: the
+values are plausible numbers, extreme floats, negative numbers in every notation,
+garbage strings, choices and non-choices, output paths good and bad (missing
+directory, a directory, the same file twice, a special file, a name too long, an
+unknown figure format); options repeat, lose their value, come before the
+positional arguments. Every run, in process through ``main(argv)``, must keep the
+contract of :mod:`flatnr.cli`:
+
+* the exit status is 0 or 2, and no warning is issued (it would be printed on stderr);
+* on 2: nothing on stdout, exactly one line on stderr, ``flatnr: error: …``, naming an
+  argument, and the output directory exactly as before (no file, no temporary file);
+* on 0: nothing on stderr, a summary on stdout without "nan" or "inf", and the output
+  files given (the last of a repeated option) written, nothing else.
+
+The runs are kept cheap: short horizons, and an argument list whose run would take
+between 10^5 and 10^11 steps (too long to run here, too small to fail at once for
+lack of memory) or an accurate (DOP853) run of more than 100 steps is not run
+(:func:`affordable`). Set FLATNR_FUZZ_EXAMPLES for a longer search.
+"""
+
+import argparse
+import contextlib
+import io
+import json
+import math
+import os
+import re
+import tempfile
+import warnings
+from pathlib import Path
+
+import pytest
+from hypothesis import (
+    HealthCheck,
+    assume,
+    currently_in_test_context,
+    event,
+    example,
+    given,
+    settings,
+)
+from hypothesis import strategies as st
+
+import flatnr
+from flatnr import cli
+from flatnr.simulate import initial_keyword
+
+EXAMPLES = int(os.environ.get("FLATNR_FUZZ_EXAMPLES", "300"))
+"""Examples per fuzz test (the file runs in about 20 s with the default, always the same
+examples; with FLATNR_FUZZ_EXAMPLES set, new random ones each run)."""
+SIMULATE = next(action for action in cli._parser()._actions
+                if isinstance(action, argparse._SubParsersAction)).choices["simulate"]
+"""The real ``simulate`` parser, whose options the argument lists are built from."""
+OPTIONS = {option: action for action in SIMULATE._actions for option in action.option_strings}
+"""Every option string of ``simulate`` and its argparse action."""
+ARGUMENT_NAMES = tuple(OPTIONS) + ("model", "reference", "COMMAND", "unrecognized arguments")
+"""An error line names one of these (options, positional names, or the unknown ones)."""
+PATH = "@"
+"""Stands for the example's output directory in a path value."""
+
+GARBAGE = st.text(st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",)),
+                  max_size=6).filter(lambda text: text not in ("bench", "figures"))
+"""Any short string an argv can hold (no NUL, no lone surrogate)."""
+NUMBER_TEXT = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.floats(-1e6, 1e6).map(lambda x: f"{x:e}"),
+    st.floats(-1e6, 1e6).map(lambda x: f"{x:E}"),
+    st.floats(-100, 100).map(lambda x: f"{x:.3f}".replace("0.", ".", 1)),
+    st.integers(-10**6, 10**6).map(str),
+    st.sampled_from(["-inf", "-Infinity", "nan", "-nan", "NaN", "1e309", "-1e309", "0", "-0",
+                     "-0.0", "1_0", " 2", "0x1p3", "--1", "-", "1e", "e3", "-.5", "-1.2E+1",
+                     "5e-324", "-5e-324", "1e-300", "1.7976931348623157e308"]),
+    GARBAGE,
+)
+"""A number in any notation, extreme or not a number at all."""
+
+
+def numbers(low, high):
+    """Plausible numbers in [low, high] (or their negatives) most of the time, anything
+    else otherwise."""
+    plausible = st.floats(low, high).map(repr)
+    return st.one_of(plausible, plausible, st.floats(-high, -low).map(repr), NUMBER_TEXT)
+
+
+PATHS = st.sampled_from([
+    "@/run.csv", "@/run.png", "@/run.pdf", "@/run", "@/run.txt", "@/run.pgf", "@/missing/r.csv",
+    "@/sub", "@/sub/", "@", "", "@/fifo", "@/" + "x" * 300, "@/same", "@/sub/../same",
+    "@/-dash.csv", "-dash.csv", "@/ü n i.csv", "@/run.csv/x",
+])
+"""Output paths, good and bad, in the example's directory (@)."""
+
+
+def values(option):
+    """The values of ``option`` (an option string of ``simulate``)."""
+    action = OPTIONS[option]
+    if option in ("--csv", "--plot"):
+        return PATHS
+    if action.choices:
+        return st.one_of(st.sampled_from(list(action.choices)), GARBAGE)
+    if option == "--every":
+        return st.one_of(st.integers(-2, 3000).map(str), NUMBER_TEXT)
+    return {"--alpha": numbers(1.0, 300.0), "--T": numbers(0.01, 1.5),
+            "--dt": numbers(1e-4, 1e-2), "--t-final": numbers(1e-3, 0.5)}.get(
+                option, numbers(-30.0, 30.0))
+
+
+@st.composite
+def option_items(draw):
+    """One option as tokens: with its value, without it, or an unknown option."""
+    option = draw(st.sampled_from([*OPTIONS, "--unknown", "--T", "--t-final", "--csv"]))
+    if option == "--unknown":
+        return [draw(st.sampled_from(["--foo", "--t", "--px", "-x", "--alpha=", "--dt=1e-3", "--",
+                                      "-", "---", "--=", "--json=1"]))]
+    action = OPTIONS[option]
+    if action.nargs == 0:
+        return [option]
+    if option in ("-h", "--help"):
+        return [option]
+    if draw(st.integers(0, 19)) == 0:
+        return [option]
+    value = draw(values(option))
+    return [f"{option}={value}"] if draw(st.integers(0, 9)) == 0 else [option, value]
+
+
+@st.composite
+def argument_lists(draw):
+    """``simulate MODEL REFERENCE`` (either may be wrong or missing) among a few options,
+    often a short horizon first (a later --t-final overrides it)."""
+    items = [["--t-final", repr(draw(st.floats(1e-3, 0.5)))]] if draw(st.booleans()) else []
+    items += [draw(option_items()) for _ in range(draw(st.integers(0, 5)))]
+    at = draw(st.integers(0, len(items)))
+    for choices in (cli.MODELS, cli.REFERENCES):
+        kind = draw(st.integers(0, 29))
+        if kind < 28:
+            items.insert(at, [draw(st.sampled_from(list(choices)))])
+            at += 1
+        elif kind == 28:
+            items.insert(at, [draw(GARBAGE)])
+    command = draw(st.sampled_from(["simulate"] * 40 + ["", "simulat", "-h"]))
+    return ([command] if command else []) + [token for item in items for token in item]
+
+
+def affordable(argv):
+    """Whether the run of ``argv`` is cheap enough to fuzz (see the module docstring)."""
+    try:
+        arguments = cli._parser().parse_args(argv)
+    except (cli.CommandLineError, SystemExit):
+        return True
+    numbers = (arguments.dt, arguments.t_final)
+    if not all(math.isfinite(x) and x > 0 for x in numbers):
+        return True
+    steps = arguments.t_final / arguments.dt
+    if 1e5 < steps < 1e11:
+        return False
+    if arguments.method == "accurate":
+        initial = [getattr(arguments, key) or 0.0 for key in cli.INITIAL]
+        return (steps <= 100 and (arguments.alpha or 0.0) <= 1e3
+                and all(abs(x) <= 1e3 for x in initial if not math.isnan(x)))
+    return True
+
+
+def snapshot(directory):
+    """Every entry under ``directory`` with its size and modification time."""
+    return {str(path.relative_to(directory)): (path.lstat().st_size, path.lstat().st_mtime_ns)
+            for path in Path(directory).rglob("*")}
+
+
+def check_contract(argv):
+    """Run ``main(argv)`` in a fresh output directory and assert the contract."""
+    with tempfile.TemporaryDirectory() as directory:
+        (Path(directory) / "sub").mkdir()
+        os.mkfifo(Path(directory) / "fifo")
+        argv = [token.replace(PATH, directory) for token in argv]
+        before = snapshot(directory)
+        out, err = io.StringIO(), io.StringIO()
+        with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(out), \
+                contextlib.redirect_stderr(err):
+            warnings.simplefilter("always")
+            status = cli.main(argv)
+        out, err = out.getvalue(), err.getvalue()
+        if currently_in_test_context():
+            event(f"status {status}: " + re.sub(r"['\"(].*", "", err)[15:60])
+        assert status in (0, 2), (status, argv, err)
+        assert [str(w.message) for w in caught] == [], argv
+        if status == 2:
+            assert out == "", argv
+            assert err.startswith("flatnr: error: ") and err.endswith("\n"), (argv, err)
+            assert len(err.splitlines()) == 1, (argv, err)
+            assert any(name in err for name in ARGUMENT_NAMES), (argv, err)
+            assert snapshot(directory) == before, (argv, err)
+            return err
+        assert err == "", (argv, err)
+        assert out and not re.search("nan|inf", out, re.IGNORECASE), (argv, out)
+        if argv[:1] == ["simulate"] and not {"-h", "--help"} & set(argv):
+            arguments = cli._parser().parse_args(argv)
+            written = {str(Path(os.path.realpath(path)).relative_to(os.path.realpath(directory)))
+                       for path in (arguments.csv, arguments.plot) if path is not None}
+            assert set(snapshot(directory)) == set(before) | written, argv
+            for name in written:
+                assert (Path(directory) / name).stat().st_size > 0, argv
+        return out
+
+
+FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
+                derandomize="FLATNR_FUZZ_EXAMPLES" not in os.environ,
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+
+
+@FUZZ
+@given(argument_lists())
+@example(["simulate", "unicycle", "sine", "--px0", "1e300", "--t-final", "0.01"])
+@example(["simulate", "unicycle", "sine", "--px0", "1e200", "--t-final", "0.01", "--csv",
+          "@/run.csv"])
+@example(["simulate", "bicycle", "spiral", "--px0", "-1.2e1", "--t-final", "0.01"])
+@example(["simulate", "unicycle", "sine", "--t-final", "0.01", "--dt", "5e-324"])
+@example(["simulate", "unicycle", "sine", "--t-final", "0.01", "--dt", "1e-300"])
+@example(["simulate", "unicycle", "sine", "--t-final", "0.01", "--csv", "@/run.csv", "--plot",
+          "@/missing/run.png"])
+@example(["simulate", "unicycle", "sine", "--t-final", "0.01", "--csv", "@/same", "--plot",
+          "@/sub/../same"])
+@example(["simulate", "unicycle", "sine", "--t-final", "0.01", "--csv", "@/fifo"])
+@example(["simulate", "unicycle", "sine", "--t-final", "0.01", "--method", "accurate",
+          "--v0", "-1e3"])
+@example(["simulate", "car", "sine", "--every", "0", "--oops\nx"])
+def test_simulate_keeps_the_contract(argv):
+    """Any argument list for ``simulate``: the contract of the module docstring."""
+    assume(affordable(argv))
+    check_contract(argv)
+
+
+@FUZZ
+@given(model=st.sampled_from(list(cli.MODELS)), reference=st.sampled_from(list(cli.REFERENCES)),
+       option=st.sampled_from([f"--{key}" for key in cli.INITIAL] + ["--alpha", "--T"]),
+       value=st.floats(allow_nan=True, allow_infinity=True))
+@example(model="unicycle", reference="sine", option="--px0", value=1e300)
+@example(model="bicycle", reference="spiral", option="--T", value=1e300)
+@example(model="bicycle", reference="sine", option="--theta0", value=-1e300)
+def test_any_float_value(model, reference, option, value):
+    """Any float (repr, so negative ones after a space) for an initial value, α or T on
+    a 10 ms run: the contract, and a run that succeeds reports the value given."""
+    argv = ["simulate", model, reference, option, repr(value), "--t-final", "0.01", "--json"]
+    text = check_contract(argv)
+    if not text.startswith("flatnr: error:"):
+        document = json.loads(text)
+        parameters = document["parameters"]
+        given_value = (parameters["initial_state"][option[2:-1]] if option[2:-1]
+                       in parameters["initial_state"] else parameters[option[2:]])
+        assert given_value == value
+
+
+def test_huge_but_finite_start():
+    """--px0 1e200: |r - p| is about 1e200, finite, yet flatnr.simulate's error (a norm
+    that squares) overflows to inf: the CLI reports an error naming the run, never
+    "final error inf"; were the error computed without overflow, the summary would
+    give it."""
+    text = check_contract(["simulate", "unicycle", "sine", "--px0", "1e200", "--t-final",
+                           "0.01", "--json"])
+    if text.startswith("flatnr: error:"):
+        assert "--px0 1e+200" in text
+    else:
+        assert json.loads(text)["final_error"] == pytest.approx(1e200, rel=1e-9)
+
+
+def test_models_cover_the_fuzzed_options():
+    """The fuzzer's options are those of the parser: every initial value of every model
+    and the run's numbers (so a new option is fuzzed without editing this file)."""
+    for model in flatnr.MODELS.values():
+        for component in model.z:
+            assert f"--{initial_keyword(component)}" in OPTIONS
+    assert {"--alpha", "--T", "--dt", "--t-final", "--csv", "--plot", "--every"} <= set(OPTIONS)
