@@ -45,7 +45,7 @@ from hypothesis import strategies as st
 
 import flatnr
 from flatnr import cli
-from flatnr.simulate import initial_keyword
+from flatnr.model import initial_keyword
 
 EXAMPLES = int(os.environ.get("FLATNR_FUZZ_EXAMPLES", "300"))
 """Examples per fuzz test (the file runs in about 20 s with the default, always the same
@@ -266,7 +266,7 @@ def test_huge_but_finite_start():
 def test_models_cover_the_fuzzed_options():
     """The fuzzer's options are those of the parser: every initial value of every model
     and the run's numbers (so a new option is fuzzed without editing this file)."""
-    for model in flatnr.MODELS.values():
-        for component in model.z:
+    for model in flatnr.paper.MODELS.values():
+        for component in model.chain.z:
             assert f"--{initial_keyword(component)}" in OPTIONS
     assert {"--alpha", "--T", "--dt", "--t-final", "--csv", "--plot", "--every"} <= set(OPTIONS)
