@@ -16,11 +16,11 @@ And, each in fresh processes: code generation and compilation with an empty cach
 (cold) and from the cache (warm), where a warm process's first
 :func:`flatnr.simulate` must finish within 0.5 s of ``import flatnr``; the command
 line end to end (``simulate bicycle sine --csv F --plot G``, at most 3 s); a batch of
-1000 runs; µs per compiled step. Writes the table as JSON under ``out/`` (the
-recorded table in ``bench/results.json`` changes only with ``--record``).
+1000 runs; µs per compiled step. ``python -m flatnr bench`` writes the table as
+JSON under ``out/`` (the recorded table in ``bench/results.json`` changes only with
+``--record``).
 """
 
-import argparse
 import datetime
 import json
 import math
@@ -40,7 +40,7 @@ from numba import njit
 
 from . import kernels, paper
 from .batch import simulate_batch
-from .errors import ParameterError, require_count
+from .errors import ParameterError
 from .references import get_reference
 from .simulation import SINGULAR_TOLERANCE, _initial_state
 from .simulation import simulate as simulate_one
@@ -377,29 +377,18 @@ def table(results):
     return "\n".join(lines)
 
 
-def main(argv=None):
-    """``python -m flatnr bench [--output PATH | --record] [--repeats N] [--batch-repeats N]``."""
-    parser = argparse.ArgumentParser(prog="flatnr bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--output", type=Path, default=OUTPUT,
-                        help=f"where to write the JSON table (default {OUTPUT})")
-    parser.add_argument("--record", action="store_true",
-                        help=f"write the recorded table the book shows, {RECORDED.name} in "
-                             f"bench/")
-    parser.add_argument("--repeats", type=int, default=5, help="repeats per median (default 5)")
-    parser.add_argument("--batch-repeats", type=int, default=3,
-                        help="repeats of the 1000-run batch (default 3)")
-    arguments = parser.parse_args(argv)
-    repeats = require_count("--repeats", arguments.repeats, "repeats per median")
-    batch_repeats = require_count("--batch-repeats", arguments.batch_repeats,
-                                  "repeats of the batch")
-    output = RECORDED if arguments.record else arguments.output
-    if output.is_dir() or not output.parent.is_dir() and output.parent.exists():
-        raise ParameterError("--output", f"{output} is not a file path; give a .json file")
-    results = run(repeats, batch_repeats)
-    print(table(results))
+def check_output(output):
+    """``output`` as a Path if a JSON table can be written there, else ParameterError."""
+    output = Path(output)
+    if output.is_dir() or (output.parent.exists() and not output.parent.is_dir()):
+        raise ParameterError("output", f"{output} is not a file path; give a .json file")
+    return output
+
+
+def write(results, output):
+    """Write ``results`` as JSON to ``output`` atomically (temporary file, then rename)."""
     output.parent.mkdir(parents=True, exist_ok=True)
     temporary = output.with_name(f".{output.name}.{os.getpid()}.tmp")
     temporary.write_text(json.dumps(results, indent=2) + "\n")
     os.replace(temporary, output)
-    print(f"\nwrote {output}")
-    return 0
+    return output

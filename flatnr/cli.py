@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .controllers import CONTROLLERS
-from .errors import ParameterError, TrajectoryError
+from .errors import ParameterError, TrajectoryError, require_count
 from .model import initial_keyword
 from .paper import MODELS, setting
 from .references import REFERENCES
@@ -202,7 +202,26 @@ def _parser():
     figures.add_argument("--t-final", type=float,
                          help="shorter horizon in s for a quick look (default: the paper's)")
 
-    commands.add_parser("bench", add_help=False, help="benchmarks (flatnr bench --help)")
+    bench = commands.add_parser("bench", help="time the public calls against references",
+                                description="Time the public simulate, the command line and "
+                                            "a new process's first call against a hand-written "
+                                            "loop, python-control and plain Python "
+                                            "(flatnr.bench).")
+    bench.set_defaults(run=_bench)
+    bench.add_argument("--output", type=Path, metavar="FILE",
+                       help="where to write the JSON table (default out/bench/results.json)")
+    bench.add_argument("--record", action="store_true",
+                       help="write the recorded table the book shows, bench/results.json")
+    bench.add_argument("--repeats", type=int, default=5, help="repeats per median (default 5)")
+    bench.add_argument("--batch-repeats", type=int, default=3,
+                       help="repeats of the 1000-run batch (default 3)")
+
+    store = commands.add_parser("cache", help="show or clear the cache of generated code",
+                                description="Show where flatnr keeps generated code and "
+                                            "derivations (FLATNR_CACHE), and how much, or "
+                                            "clear it.")
+    store.set_defaults(run=_cache)
+    store.add_argument("--clear", action="store_true", help="remove everything in the cache")
     return parser
 
 
@@ -523,7 +542,12 @@ def _simulate(arguments):
         raise CommandLineError(f"the run failed ({type(error).__name__}: {error}); the run: "
                                f"{_run_text(arguments, alpha, T, initial)}") from None
     wall_time = time.perf_counter() - start
-    table = columns(result)
+    try:
+        with np.errstate(all="ignore"):
+            table = columns(result)
+    except TrajectoryError as error:
+        raise CommandLineError(f"{error}; the run: {_run_text(arguments, alpha, T, initial)}"
+                               ) from None
     bad = _first_non_finite(table)
     if bad is not None:
         name, index = bad
@@ -605,13 +629,42 @@ def _one_line(text):
     return "".join(c.encode("unicode_escape").decode() if c in LINE_BREAKS else c for c in text)
 
 
+def _bench(arguments):
+    from . import bench
+
+    try:
+        output = bench.check_output(bench.RECORDED if arguments.record else
+                                    arguments.output or bench.OUTPUT)
+        repeats = require_count("repeats", arguments.repeats, "repeats per median")
+        batch_repeats = require_count("batch_repeats", arguments.batch_repeats,
+                                      "repeats of the batch")
+    except ParameterError as error:
+        raise CommandLineError(_parameter_message(error)) from None
+    results = bench.run(repeats, batch_repeats)
+    print(bench.table(results))
+    print(f"\nwrote {bench.write(results, output)}")
+    return 0
+
+
+def _cache(arguments):
+    from . import cache
+
+    try:
+        if arguments.clear:
+            print(f"removed {cache.clear()} files from {cache.directory()}")
+            return 0
+        entries, size = cache.usage()
+        limit = cache.size_limit()
+    except OSError as error:
+        raise CommandLineError(str(error)) from None
+    print(f"{cache.directory()}: {entries} files, {size / 2**20:.1f} MiB "
+          f"(bound {limit / 2**20:.0f} MiB, FLATNR_CACHE_SIZE)")
+    return 0
+
+
 def main(argv=None):
     """Run the command line on ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["bench"]:
-        from . import bench
-
-        return bench.main(argv[1:])
     try:
         arguments = _parser().parse_args(argv)
         return arguments.run(arguments)

@@ -238,10 +238,11 @@ def _steps(t_final, dt, width):
     except (ValueError, OSError):
         available = 8 * 2**30
     if needed > MEMORY_FRACTION * available:
-        raise ParameterError("t_final", f"t_final / dt = {steps:.3g} steps would need "
-                                        f"{needed / 2**30:.3g} GiB for the samples (at most "
-                                        f"{MEMORY_FRACTION * available / 2**30:.3g} GiB here); "
-                                        f"increase dt or reduce t_final")
+        raise ParameterError("t_final, dt", f"t_final / dt = {steps:.3g} steps would need "
+                                            f"{needed / 2**30:.3g} GiB of memory for the "
+                                            f"samples (at most "
+                                            f"{MEMORY_FRACTION * available / 2**30:.3g} GiB "
+                                            f"here); increase dt or reduce t_final")
     return steps
 
 

@@ -35,7 +35,12 @@ def check(call):
         assert np.all(np.isfinite(error.state))
         return
     assert np.all(np.isfinite(run.z)) and len(run.t) >= 2
-    for derived in (run.error, run.inputs, run.w, run.prediction):
+    for name in ("error", "inputs", "w", "prediction"):
+        try:
+            derived = getattr(run, name)
+        except flatnr.TrajectoryError as error:
+            assert "not finite" in str(error)
+            continue
         assert np.all(np.isfinite(derived))
 
 

@@ -288,7 +288,6 @@ def test_flatnr_errors_are_one_line(capsys, argv, names):
     assert_one_line_error(*run(capsys, "simulate", *argv), *names)
 
 
-@pytest.mark.xfail(strict=True, reason="needs the API check")
 def test_zero_step_run_is_refused(capsys):
     """t_final < dt takes no step: refused (by flatnr.simulate), not summarised."""
     status, out, err = run(capsys, "simulate", "bicycle", "spiral", "--dt", "0.1",
@@ -509,24 +508,30 @@ def test_written_files_replace_and_have_the_mode_of_a_new_file(capsys, tmp_path)
         assert (tmp_path / name).stat().st_mode == reference.stat().st_mode
 
 
-def test_bench_delegates(capsys, monkeypatch):
-    """bench: the remaining arguments go to flatnr.bench.main verbatim (--repeats 0 and
-    negative numbers included), its status is returned."""
+def test_bench_runs_and_writes_where_asked(capsys, monkeypatch, tmp_path):
+    """bench: the options reach flatnr.bench.run, the table is printed and the JSON written
+    to --output (atomically: no temporary file is left)."""
     import flatnr.bench
 
     calls = []
-    monkeypatch.setattr(flatnr.bench, "main", lambda argv: calls.append(argv) or 3)
-    assert run(capsys, "bench", "--repeats", "1", "--output", "x.json")[0] == 3
-    assert run(capsys, "bench", "--repeats", "0", "--batch-repeats", "-1")[0] == 3
-    assert calls == [["--repeats", "1", "--output", "x.json"],
-                     ["--repeats", "0", "--batch-repeats", "-1"]]
+
+    def fake_run(repeats, batch_repeats):
+        calls.append((repeats, batch_repeats))
+        return {"fake": True}
+
+    monkeypatch.setattr(flatnr.bench, "run", fake_run)
+    monkeypatch.setattr(flatnr.bench, "table", lambda results: "the table")
+    output = tmp_path / "sub" / "b.json"
+    status, out, err = run(capsys, "bench", "--repeats", "2", "--batch-repeats", "1",
+                           "--output", str(output))
+    assert (status, err) == (0, "") and calls == [(2, 1)] and "the table" in out
+    assert json.loads(output.read_text()) == {"fake": True}
+    assert sorted(p.name for p in output.parent.iterdir()) == ["b.json"]
 
 
-@pytest.mark.xfail(strict=True, reason="needs the check in flatnr.bench's parser")
 @pytest.mark.parametrize("option", ["--repeats", "--batch-repeats"])
 def test_bench_refuses_zero_repeats(capsys, monkeypatch, tmp_path, option):
-    """bench --repeats 0: refused with status 2 naming the option, nothing run (today
-    flatnr.bench.main runs max(1, repeats))."""
+    """bench --repeats 0: refused with status 2 naming the option, nothing run."""
     import flatnr.bench
 
     def run_bench(*args):
@@ -628,3 +633,15 @@ def test_subprocess(tmp_path):
     assert (whole.returncode, whole.stderr) == (0, "")
     assert files_in(tmp_path) == ["F", "G"]
     assert len((tmp_path / "F").read_text().splitlines()) == 100_002
+
+
+def test_cache_shows_and_clears(capsys, monkeypatch, tmp_path):
+    """``cache`` names the directory and its size; ``cache --clear`` empties it."""
+    monkeypatch.setenv("FLATNR_CACHE", str(tmp_path / "cache"))
+    from flatnr import cache
+
+    cache.store(b"x" * 2048, "bin")
+    status, out, err = run(capsys, "cache")
+    assert status == 0 and err == "" and str(tmp_path / "cache") in out and "1 files" in out
+    status, out, err = run(capsys, "cache", "--clear")
+    assert status == 0 and "removed 1 files" in out and not (tmp_path / "cache").exists()

@@ -150,7 +150,7 @@ def _plain_function(t, order):
     ({"model": "bicycle", "delta0": math.pi / 2}, "delta0"),
     ({"reference": flatnr.constant([1.0, 1.0])}, "px0"),
     ({"dt": 0.01, "t_final": 0.005}, "t_final"),
-    ({"dt": 1e-12, "t_final": 1e9}, "t_final"),
+    ({"dt": 1e-12, "t_final": 1e9}, "t_final, dt"),
     ({"alpha": 1e9, "method": "accurate", "t_final": 1.0}, "alpha"),
     ({"model": "bicycle", "reference": flatnr.Reference.from_expressions([flatnr.t])},
      "reference"),
@@ -168,7 +168,7 @@ def test_bad_arguments_name_the_parameter(arguments, parameter):
 
 def test_huge_runs_are_refused_with_the_memory_they_need():
     with pytest.raises(ParameterError, match=r"t_final / dt = 1e\+21 steps would need [\d.e+]+ "
-                                             r"GiB .*increase dt or reduce t_final"):
+                                             r"GiB of memory .*increase dt or reduce t_final"):
         flatnr.simulate("bicycle", "spiral", 30.0, 0.8, dt=1e-12, t_final=1e9)
 
 
