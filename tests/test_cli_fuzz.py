@@ -87,9 +87,11 @@ def numbers(low, high):
 PATHS = st.sampled_from([
     "@/run.csv", "@/run.png", "@/run.pdf", "@/run", "@/run.txt", "@/run.pgf", "@/missing/r.csv",
     "@/sub", "@/sub/", "@", "", "@/fifo", "@/" + "x" * 300, "@/same", "@/sub/../same",
-    "@/-dash.csv", "-dash.csv", "@/ü n i.csv", "@/run.csv/x",
+    "@/-dash.csv", "-dash.csv", "@/ü n i.csv", "@/run.csv/x", "run.csv", "sub/run.png", "-",
+    "--csv", "nodir/",
 ])
-"""Output paths, good and bad, in the example's directory (@)."""
+"""Output paths, good and bad, in the example's directory (@, also the working directory
+of the run, so that a relative path lands there)."""
 
 
 def values(option):
@@ -108,17 +110,14 @@ def values(option):
 
 @st.composite
 def option_items(draw):
-    """One option as tokens: with its value, without it, or an unknown option."""
+    """One option as tokens: with its value (sometimes as --option=value), without it (one
+    in twenty), or an unknown option."""
     option = draw(st.sampled_from([*OPTIONS, "--unknown", "--T", "--t-final", "--csv"]))
     if option == "--unknown":
         return [draw(st.sampled_from(["--foo", "--t", "--px", "-x", "--alpha=", "--dt=1e-3", "--",
                                       "-", "---", "--=", "--json=1"]))]
     action = OPTIONS[option]
-    if action.nargs == 0:
-        return [option]
-    if option in ("-h", "--help"):
-        return [option]
-    if draw(st.integers(0, 19)) == 0:
+    if action.nargs == 0 or draw(st.integers(0, 19)) == 0:
         return [option]
     value = draw(values(option))
     return [f"{option}={value}"] if draw(st.integers(0, 9)) == 0 else [option, value]
@@ -176,7 +175,7 @@ def check_contract(argv):
         before = snapshot(directory)
         out, err = io.StringIO(), io.StringIO()
         with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(out), \
-                contextlib.redirect_stderr(err):
+                contextlib.redirect_stderr(err), contextlib.chdir(directory):
             warnings.simplefilter("always")
             status = cli.main(argv)
         out, err = out.getvalue(), err.getvalue()
@@ -195,7 +194,8 @@ def check_contract(argv):
         assert out and not re.search("nan|inf", out, re.IGNORECASE), (argv, out)
         if argv[:1] == ["simulate"] and not {"-h", "--help"} & set(argv):
             arguments = cli._parser().parse_args(argv)
-            written = {str(Path(os.path.realpath(path)).relative_to(os.path.realpath(directory)))
+            written = {str(Path(os.path.realpath(Path(directory) / path))
+                           .relative_to(os.path.realpath(directory)))
                        for path in (arguments.csv, arguments.plot) if path is not None}
             assert set(snapshot(directory)) == set(before) | written, argv
             for name in written:
@@ -224,6 +224,7 @@ FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
 @example(["simulate", "unicycle", "sine", "--t-final", "0.01", "--method", "accurate",
           "--v0", "-1e3"])
 @example(["simulate", "car", "sine", "--every", "0", "--oops\nx"])
+@example(["simulate", "unicycle", "sine", "--csv=-dash.csv", "--t-final", "0.01"])
 def test_simulate_keeps_the_contract(argv):
     """Any argument list for ``simulate``: the contract of the module docstring."""
     assume(affordable(argv))
