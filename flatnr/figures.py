@@ -13,6 +13,8 @@ defaults of the models are ours: v0 = 1 m/s, δ0 = 0, a0 = 0 (:data:`OUR_CHOICES
 """
 
 import math
+import os
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -234,8 +236,10 @@ def write_all(outdir, formats=("png", "pdf"), progress=None, *, t_final=None, me
     Simulates the four scenarios once (unless ``runs`` gives them; ``t_final``
     shortens the horizon, for a quick look), then draws and saves each figure of
     :data:`FIGURES` in every format. ``progress(done, total, message)`` is called
-    after each run and after each figure (total = runs to simulate + figures).
-    Returns the written paths, in order.
+    after each run and after each figure (total = runs to simulate + figures). The
+    figures are drawn into a temporary folder inside ``outdir`` and moved in only when
+    all are drawn, so a failure leaves no partial set. Returns the written paths, in
+    order.
     """
     formats = tuple(formats)
     if not formats or any(not isinstance(f, str) or not f.isalnum() for f in formats):
@@ -244,11 +248,11 @@ def write_all(outdir, formats=("png", "pdf"), progress=None, *, t_final=None, me
     if t_final is not None and not (math.isfinite(float(t_final)) and float(t_final) > 0):
         raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
+    if outdir.exists() and not outdir.is_dir():
+        raise ParameterError("outdir", f"{outdir} is not a directory; give a folder")
     runs = dict(runs or {})
     needed = [name for name in SCENARIOS if name not in runs]
     total = len(needed) + len(FIGURES)
-    done = 0
 
     def step(done_runs, _total, message):
         if progress is not None:
@@ -256,17 +260,21 @@ def write_all(outdir, formats=("png", "pdf"), progress=None, *, t_final=None, me
 
     runs.update(simulate_scenarios(needed, method=method, t_final=t_final, progress=step))
     done = len(needed)
-    written = []
-    for paper_figure in FIGURES:
-        fig = paper_figure.make(runs)
-        try:
-            for extension in formats:
-                path = outdir / f"{paper_figure.name}.{extension}"
-                fig.savefig(path, format=extension)
-                written.append(path)
-        finally:
-            plt.close(fig)
-        done += 1
-        if progress is not None:
-            progress(done, total, f"wrote {paper_figure.name} ({', '.join(formats)})")
-    return written
+    outdir.mkdir(parents=True, exist_ok=True)
+    names = []
+    with tempfile.TemporaryDirectory(dir=outdir, prefix=".figures-") as staging:
+        for paper_figure in FIGURES:
+            fig = paper_figure.make(runs)
+            try:
+                for extension in formats:
+                    name = f"{paper_figure.name}.{extension}"
+                    fig.savefig(Path(staging) / name, format=extension)
+                    names.append(name)
+            finally:
+                plt.close(fig)
+            done += 1
+            if progress is not None:
+                progress(done, total, f"drew {paper_figure.name} ({', '.join(formats)})")
+        for name in names:
+            os.replace(Path(staging) / name, outdir / name)
+    return [outdir / name for name in names]

@@ -179,8 +179,10 @@ class Simulation:
         chain = self.model.chain
         position = self.z[:, [chain.z.index(c) for c in self.model.flat_output]] \
             if all(c in chain.z for c in self.model.flat_output) else self.w[:, :chain.m]
-        return _check_finite("the tracking error", np.linalg.norm(self.r - position, axis=1),
-                             self.t)
+        difference = self.r - position
+        distance = np.abs(difference[:, 0]) if difference.shape[1] == 1 else \
+            np.hypot.reduce(difference, axis=1)
+        return _check_finite("the tracking error", distance, self.t)
 
     @property
     def prediction_error(self):

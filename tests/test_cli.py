@@ -298,12 +298,12 @@ def test_zero_step_run_is_refused(capsys):
 
 @pytest.mark.parametrize("options", [[], ["--json"]])
 def test_non_finite_result_is_an_error(capsys, tmp_path, options):
-    """--px0 1e300: |r - p| overflows to inf; that is an error naming the run's options,
-    not a summary, and nothing is written."""
-    status, out, err = run(capsys, "simulate", "unicycle", "sine", "--px0", "1e300",
+    """--px0 1e308: the first step's controls overflow to inf; that is an error naming the
+    run's options, not a summary, and nothing is written."""
+    status, out, err = run(capsys, "simulate", "unicycle", "sine", "--px0", "1e308",
                            "--t-final", TINY, "--csv", str(tmp_path / "r.csv"), "--plot",
                            str(tmp_path / "r.png"), *options)
-    assert_one_line_error(status, out, err, "--px0 1e+300", "error")
+    assert_one_line_error(status, out, err, "--px0 1e+308", "became")
     assert files_in(tmp_path) == []
 
 

@@ -31,7 +31,6 @@ import tempfile
 import warnings
 from pathlib import Path
 
-import pytest
 from hypothesis import (
     HealthCheck,
     assume,
@@ -252,16 +251,12 @@ def test_any_float_value(model, reference, option, value):
 
 
 def test_huge_but_finite_start():
-    """--px0 1e200: |r - p| is about 1e200, finite, yet flatnr.simulate's error (a norm
-    that squares) overflows to inf: the CLI reports an error naming the run, never
-    "final error inf"; were the error computed without overflow, the summary would
-    give it."""
+    """--px0 1e200: every quantity of the run stays finite (|r - p| is computed without
+    squaring), so the summary reports a finite error of that size, never "inf"."""
     text = check_contract(["simulate", "unicycle", "sine", "--px0", "1e200", "--t-final",
                            "0.01", "--json"])
-    if text.startswith("flatnr: error:"):
-        assert "--px0 1e+200" in text
-    else:
-        assert json.loads(text)["final_error"] == pytest.approx(1e200, rel=1e-9)
+    error = json.loads(text)["final_error"]
+    assert math.isfinite(error) and 1e199 < error < 1e201
 
 
 def test_models_cover_the_fuzzed_options():
