@@ -14,7 +14,7 @@ SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
 # executed notebooks and the build configuration that reads it.
 EXECUTED := _build/executed
 
-.PHONY: book test nbval unit nbval-cache
+.PHONY: book test nbval unit nbval-cache unit-and-notebooks other-notebooks
 
 $(STAMP): environment.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -39,9 +39,23 @@ unit: $(STAMP)
 # nbval that also stores every notebook whose cells all passed, with its outputs, in the
 # jupyter-cache $(EXECUTED)/cache (notebooks/conftest.py). The cell timeout is the
 # book's (execute: timeout in _config.yml).
+NBVAL := --nbval-lax --nbval-current-env --nbval-cell-timeout=300 \
+	--nbval-jupyter-cache=$(EXECUTED)/cache
+# make test runs two pytest processes side by side, one per core: the unit tests with
+# the notebooks below, and the other notebooks. Move notebooks between the two to keep
+# them about equally long (the durations are printed at the end of each).
+BESIDE_UNIT := notebooks/01_nr_background.ipynb notebooks/04_flatness.ipynb \
+	notebooks/11_performance.ipynb
+OTHER_NOTEBOOKS := $(filter-out $(BESIDE_UNIT),$(sort $(wildcard notebooks/*.ipynb)))
+
 nbval-cache: $(STAMP)
-	$(BIN)/python -m pytest --nbval-lax --nbval-current-env --nbval-cell-timeout=300 \
-		--nbval-jupyter-cache=$(EXECUTED)/cache notebooks
+	$(BIN)/python -m pytest $(NBVAL) notebooks
+
+unit-and-notebooks: $(STAMP)
+	$(BIN)/python -m pytest tests --ignore=tests/browser $(NBVAL) $(BESIDE_UNIT) --durations=5
+
+other-notebooks: $(STAMP)
+	$(BIN)/python -m pytest $(NBVAL) $(OTHER_NOTEBOOKS) --durations=5
 
 # _config.yml with execution `cache` (the outputs nbval stored) instead of `force`, written
 # to $(EXECUTED)/_config.yml; local extensions resolve from the config file's folder,
@@ -62,12 +76,12 @@ export CACHE_CONFIG
 
 # Each notebook is executed once, by nbval; the strict build then renders the outputs nbval
 # stored instead of executing the notebooks again, and the browser test opens that site.
-# The unit tests run beside nbval, the output of each printed whole when it ends; a step
-# that fails stops the run before the next one.
+# The unit tests run beside nbval (two processes, see BESIDE_UNIT), the output of each
+# printed whole when it ends; a step that fails stops the run before the next one.
 test: $(STAMP) $(CHROMIUM)
 	$(BIN)/ruff check flatnr tests notebooks/conftest.py
 	rm -rf $(EXECUTED)
-	$(MAKE) --no-print-directory -j2 --output-sync=target unit nbval-cache
+	$(MAKE) --no-print-directory -j2 --output-sync=target unit-and-notebooks other-notebooks
 	$(BIN)/python -c "$$CACHE_CONFIG" $(EXECUTED)
 	$(BIN)/jupyter-book build . --config $(EXECUTED)/_config.yml --all -W -n --keep-going
 	$(BIN)/python -m pytest tests/browser

@@ -24,7 +24,7 @@ def test_pip_install_in_a_clean_environment(tmp_path):
     subprocess.run([sys.executable, "-m", "venv", str(environment)], check=True)
     python = environment / "bin" / "python"
     subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
-                    str(source)], check=True, capture_output=True, cwd=tmp_path)
+                    "--no-compile", str(source)], check=True, capture_output=True, cwd=tmp_path)
     result = subprocess.run([str(python), "-c", SCRIPT], check=True, capture_output=True,
                             text=True, cwd=tmp_path,
                             env={"FLATNR_CACHE": str(tmp_path / "cache"), "PATH": "/usr/bin"})
