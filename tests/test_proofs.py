@@ -39,11 +39,19 @@ def at(expression, model, z, rho, a=3.0, horizon=0.5):
 
 @pytest.mark.parametrize("model", [unicycle.model, bicycle.model], ids=["unicycle", "bicycle"])
 def test_flat_is_direct_plus_extra_terms(model):
-    """The α-terms of "flat" are "direct", the α-free rest is extra_terms (sympy)."""
+    """The α-terms of "flat" are "direct", the α-free rest is extra_terms, which are zero for
+    the unicycle and, for the bicycle, [ω_δ, ȧ] = [-3 (a/v) sin δ cos δ, v³ tan²δ / l²]
+    (derived by hand from §IV-B's p̈)."""
     flat, direct = model.controllers["flat"], model.controllers["direct"]
     assert sp.simplify(flat - direct - model.chain.extra_terms).is_zero_matrix
     assert sp.simplify(alpha * flat.diff(alpha) - direct).is_zero_matrix
-    assert sp.simplify(flat.subs(alpha, 0) - model.chain.extra_terms).is_zero_matrix
+    if model is unicycle.model:
+        by_hand = sp.zeros(2, 1)
+    else:
+        v, delta, a, wheelbase = bicycle.v, bicycle.delta, bicycle.a, bicycle.l
+        by_hand = sp.Matrix([-3 * a / v * sp.sin(delta) * sp.cos(delta),
+                             v**3 * sp.tan(delta) ** 2 / wheelbase**2])
+    assert sp.simplify(flat.subs(alpha, 0) - by_hand).is_zero_matrix
 
 
 def test_bicycle_direct_is_nr_with_the_printed_predictor():
@@ -94,13 +102,10 @@ def test_modified_unicycle_euler_factor():
 
 @pytest.mark.parametrize("k", range(5))
 def test_modified_chain_spectrum(k):
-    """On the trivial chain the modified loop has characteristic polynomial (s + α) P_0."""
+    """On the trivial chain the library's modified loop (LinearNR, modified=True) has
+    characteristic polynomial (s + α) P_0, P_0 the truncated series typed in."""
     A, B, C = (sp.Matrix(M) for M in flatnr.trivial_system(1, k))
-    tau = sp.Symbol("tau", positive=True)
-    F = C * (A * T).exp()
-    G = C * (A * tau).exp().integrate((tau, 0, T)) * B
-    assert sp.simplify(G[0, 0] - T ** (k + 1) / math.factorial(k + 1)) == 0
-    M = sp.BlockMatrix([[A, B], [-G.inv() * (alpha * F + F * A), -G.inv() * (alpha * G + F * B)]])
+    M = flatnr.LinearNR(A, B, C, alpha, T).augmented_matrix(modified=True)
     charpoly = sp.Matrix(M).charpoly(s).as_expr()
     p_0 = sum(math.factorial(k + 1) / sp.factorial(i) * T ** (i - k - 1) * s**i
               for i in range(k + 2))
