@@ -6,9 +6,16 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
+from hypothesis import settings
 
 os.environ.setdefault("FLATNR_CACHE", str(Path(__file__).resolve().parents[1] / "_build" /
                                           "flatnr-cache"))
+
+# In CI the property tests replay the same examples every run (a failure there is then
+# reproducible); elsewhere they draw new ones.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 import flatnr  # noqa: E402 (after the cache directory is chosen)
 from flatnr.symbols import flat_output_derivatives  # noqa: E402

@@ -173,6 +173,7 @@ def test_characteristic_polynomial_is_numpy_poly(plant, a, horizon, re, im):
     np.testing.assert_allclose(coeffs, expected, rtol=1e-6,
                                atol=1e-7 * np.abs(expected).max())
     point = complex(re, im)
+    assume(np.abs(np.linalg.eigvals(A) - point).min() > 1e-3)     # (sI - A) invertible there
     resolvent = np.linalg.inv(point * np.eye(n) - A)
     P_0 = (np.linalg.det(point * np.eye(n) - A)
            * np.linalg.det(np.eye(m) + np.linalg.solve(gain, free @ resolvent @ B)))
