@@ -224,7 +224,12 @@ class FlatModel:
 
     def _check_flatness(self):
         key = f"check:{self.numeric_key}:{CHECK_POINTS}:{CHECK_TOLERANCE}"
-        cache.memoize(key, lambda: self._verify_parametrisation() or b"consistent", "check")
+        try:
+            cache.memoize(key, lambda: self._verify_parametrisation() or b"consistent", "check")
+        except ArithmeticError as error:
+            raise ParameterError("parametrisation", f"Φ cannot be evaluated at random flat "
+                                 f"states with these parameter values ({error}); check their "
+                                 f"size") from None
 
     def _checks(self):
         """Lambdified checks of Φ with the parameters as arguments, once per declaration."""

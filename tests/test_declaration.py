@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import flatnr
@@ -99,6 +99,7 @@ def test_a_reference_in_any_symbol_named_t():
 
 
 @settings(max_examples=25, deadline=None)
+@example(1.3407807929942597e+154)
 @given(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.booleans(), st.none(),
                  st.text(max_size=3), st.integers(-5, 5)))
 def test_with_parameters_accepts_only_positive_finite_wheelbases(value):
