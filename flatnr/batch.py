@@ -82,7 +82,13 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
     ParameterError
         For a bad argument, named.
     """
+    if "method" in initial:
+        raise ParameterError("method", "simulate_batch runs the paper's forward Euler only; "
+                                       "use flatnr.simulate for method='accurate'")
     values = {"alpha": alpha, "T": T, **initial}
+    empty = [name for name, value in values.items() if np.size(value) == 0]
+    if empty:
+        raise ParameterError(empty[0], "is empty; give at least one value (one per run)")
     for name, value in values.items():
         if np.ndim(value) > 1:
             raise ParameterError(name, "must be a number or a 1-D array (one value per run)")

@@ -7,7 +7,8 @@ loaded and run, so:
 
 * the directory is ``$FLATNR_CACHE``, else ``$XDG_CACHE_HOME/flatnr``, else
   ``~/.cache/flatnr``; it is created with mode 0700, and nothing is read from it
-  unless it is owned by the current user and writable by nobody else;
+  unless it is owned by the current user and writable by nobody else (otherwise the
+  process warns and caches in a private temporary directory);
 * each entry is named by the SHA-256 of its content, and that hash is checked
   before the entry is loaded (a changed file is discarded and re-derived);
 * a lookup key (the declaration, the flatnr source and the request) maps to an
@@ -66,6 +67,13 @@ def source_version():
     return _SOURCE_VERSION
 
 
+class CacheWarning(UserWarning):
+    """The configured cache directory cannot be used; this process uses a temporary one."""
+
+
+_FALLBACK = {}
+
+
 def _private(path):
     """Create ``path`` (mode 0700) if needed; refuse it unless only this user can write it."""
     path.mkdir(mode=0o700, parents=True, exist_ok=True)
@@ -77,6 +85,23 @@ def _private(path):
     return path
 
 
+def _root():
+    """The cache directory, checked; when it cannot be used (not private, not a directory),
+    a private temporary directory for this process, with a :class:`CacheWarning`."""
+    configured = directory()
+    try:
+        return _private(configured)
+    except OSError as error:
+        if configured not in _FALLBACK:
+            import tempfile
+            import warnings
+
+            _FALLBACK[configured] = Path(tempfile.mkdtemp(prefix="flatnr-cache-"))
+            warnings.warn(f"{error}; this process caches in {_FALLBACK[configured]} instead",
+                          CacheWarning, stacklevel=3)
+        return _FALLBACK[configured]
+
+
 def _digest(data):
     return hashlib.sha256(data).hexdigest()
 
@@ -84,7 +109,7 @@ def _digest(data):
 def entry(name):
     """The verified path of the entry ``name`` (``<sha256>.<suffix>``), or None when it is
     missing or its content does not match its name (it is then removed)."""
-    path = _private(directory()) / name
+    path = _root() / name
     try:
         data = path.read_bytes()
     except OSError:
@@ -104,7 +129,7 @@ def _write(path, data):
 
 def store(data, suffix):
     """Write ``data`` as the entry named by its SHA-256 and return that path."""
-    root = _private(directory())
+    root = _root()
     path = root / f"{_digest(data)}.{suffix}"
     if not path.exists():
         _write(path, data)
@@ -115,7 +140,7 @@ def store(data, suffix):
 def memoize(key, produce, suffix):
     """The verified entry for ``key``: looked up in the index, else ``produce()`` (bytes)
     stored. Returns ``(path, data)``."""
-    root = _private(directory())
+    root = _root()
     index = _private(root / "index") / _digest(key.encode())
     try:
         name = index.read_text().strip()
@@ -162,7 +187,9 @@ def clear():
     root = directory()
     if not root.exists():
         return 0
-    _private(root)
+    if not root.is_dir() or root.stat().st_uid != os.getuid():
+        raise PermissionError(f"the flatnr cache {root} is not a directory of yours; remove "
+                              f"it by hand or set FLATNR_CACHE to another directory")
     count = len(_files(root))
     shutil.rmtree(root)
     return count

@@ -568,7 +568,10 @@ def _simulate(arguments):
 
 
 def progress_bar(done, total, name, width=30):
-    """Draw ``[####....] done/total name`` over the previous one on stderr."""
+    """Draw ``[####....] done/total name`` over the previous one on stderr (a terminal
+    only: a file or pipe gets just the result or the one error line)."""
+    if not sys.stderr.isatty():
+        return
     filled = round(width * done / total)
     sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {name:<60}"
                      + ("\n" if done == total else ""))
@@ -633,6 +636,9 @@ def _bench(arguments):
     from . import bench
 
     try:
+        if arguments.record and arguments.output is not None:
+            raise ParameterError("output", "not allowed with --record (which writes "
+                                           "bench/results.json); give one of them")
         output = bench.check_output(bench.RECORDED if arguments.record else
                                     arguments.output or bench.OUTPUT)
         repeats = require_count("repeats", arguments.repeats, "repeats per median")

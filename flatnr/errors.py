@@ -47,7 +47,10 @@ def require_number(name, value, fix, *, positive=True):
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
         if not (isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"):
             raise ParameterError(name, f"must be a real number, got {value!r} ({fix})")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
     if not math.isfinite(number) or (positive and number <= 0):
         raise ParameterError(name, f"must be a finite number{' > 0' if positive else ''}, "
                                    f"got {value!r} ({fix})")

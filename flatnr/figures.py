@@ -275,6 +275,10 @@ def write_all(outdir, formats=("png", "pdf"), progress=None, *, t_final=None, me
             done += 1
             if progress is not None:
                 progress(done, total, f"drew {paper_figure.name} ({', '.join(formats)})")
+        blocked = [name for name in names if (outdir / name).is_dir()]
+        if blocked:
+            raise ParameterError("outdir", f"{outdir / blocked[0]} is a directory where a "
+                                           f"figure goes; move it away")
         for name in names:
             os.replace(Path(staging) / name, outdir / name)
     return [outdir / name for name in names]

@@ -456,6 +456,9 @@ def sufficient_condition(A, B, C, T):
 @lru_cache
 def _alpha_T_threshold(k):
     """Exact threshold of β = α T for the chain of order k (m = 1, T = 1), or ``oo``."""
+    leading = sp.Poly(sum(s**i / sp.factorial(i) for i in range(k + 2)), s)
+    if not is_hurwitz(leading):
+        return sp.oo   # P_0 (the α-leading part) not Hurwitz: unstable for every large α
     beta = sp.Symbol("beta", positive=True)
     poly = sp.Poly(p_alpha(1, k).subs({symbols.alpha: beta, symbols.T: 1}), s)
     conditions = [poly.LC()] + hurwitz_determinants(poly)

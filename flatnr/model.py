@@ -13,6 +13,7 @@ from functools import cached_property
 
 import numpy as np
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from . import cache
 from .chain import FlatChain
@@ -57,6 +58,8 @@ def _symbols(name, values):
 
 
 def _matrix(name, values, rows):
+    if isinstance(values, str):
+        raise ParameterError(name, f"give sympy expressions, not the string {values!r}")
     try:
         matrix = sp.Matrix([sp.sympify(v) for v in values])
     except (TypeError, sp.SympifyError):
@@ -304,7 +307,8 @@ class FlatModel:
                 "parametrisation",
                 f"Φ is not a flat parametrisation of the dynamics: d/dt Φ({self.states[row]}) "
                 f"- f_{row + 1}(Φ) = {errors[row, column]:.3g} at a random flat state (it must "
-                f"be 0); check Φ of {self.states[row]} and of the inputs in f_{row + 1}")
+                f"be 0); check Φ of {self.states[row]} and of the states and inputs in "
+                f"f_{row + 1}")
         try:
             w = self.random_flat_states(CHECK_POINTS)
         except ParameterError:
@@ -409,6 +413,10 @@ class FlatModel:
                                              f"{controls.shape}")
         allowed = (set(self.chain.z) | set(reference_ahead(self.chain.m)) | {alpha, T}
                    | set(self.parameters))
+        undefined = sorted(map(str, controls.atoms(AppliedUndef)))
+        if undefined or controls.has(sp.I):
+            raise ParameterError("controls", f"must be real expressions of elementary "
+                                             f"functions, got {undefined or 'I'}")
         extra = controls.free_symbols - allowed
         if extra:
             raise ParameterError("controls", f"the symbols {sorted(map(str, extra))} are not "

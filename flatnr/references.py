@@ -4,6 +4,7 @@ from functools import cache
 
 import numpy as np
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from .errors import ParameterError, require_number
 from .symbols import t
@@ -68,6 +69,11 @@ class Reference:
             raise ParameterError("expressions", "give at least one expression")
         expressions = expressions.xreplace({s: t for s in expressions.free_symbols
                                             if isinstance(s, sp.Symbol) and s.name == "t"})
+        undefined = expressions.atoms(AppliedUndef)
+        if undefined or expressions.has(sp.I):
+            raise ParameterError("expressions", f"must be real expressions of elementary "
+                                                f"functions of t, got "
+                                                f"{sorted(map(str, undefined)) or 'I'}")
         extra = expressions.free_symbols - {t}
         if extra:
             raise ParameterError("expressions", f"may contain only the time t, found "
@@ -96,15 +102,26 @@ class Reference:
             raise ParameterError("function", f"give a function f(t, order), got {function!r}")
         if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
             raise ParameterError("m", f"give the number of components (>= 1), got {m!r}")
+        def call(time, order):
+            try:
+                value = np.asarray(function(float(time), order), dtype=float)
+            except (TypeError, ValueError) as error:
+                raise ParameterError("function", f"f(t, order) must return numbers, shape "
+                                                 f"(order + 1, {m}); calling it failed: "
+                                                 f"{error}") from None
+            if value.shape != (order + 1, m):
+                raise ParameterError("function", f"f(t, order) must return shape (order + 1, "
+                                                 f"{m}) = ({order + 1}, {m}), got {value.shape}")
+            return value
+
         def derivatives(time, order):
             if np.ndim(time) == 0:
-                return np.asarray(function(float(time), order), dtype=float)
-            values = [np.asarray(function(float(s), order), dtype=float)
-                      for s in np.ravel(time)]
+                return call(time, order)
+            values = [call(s, order) for s in np.ravel(time)]
             return np.stack(values, axis=-1).reshape((order + 1, m) + np.shape(time))
 
         def position(time):
-            return tuple(float(c) for c in function(time, 0)[0])
+            return tuple(float(c) for c in call(time, 0)[0])
 
         return cls(name, m, derivatives, position, start=start)
 
@@ -138,6 +155,9 @@ def spiral():
 
 def constant(point):
     """The constant reference r(t) = point (the setting of §III-B's convergence proof)."""
+    if isinstance(point, str) or not hasattr(point, "__len__") or len(point) == 0:
+        raise ParameterError("point", f"give the coordinates as a sequence, e.g. [1.0, 2.0], "
+                                      f"got {point!r}")
     point = [require_number(f"point[{i}]", c, "give finite coordinates", positive=False)
              for i, c in enumerate(point)]
     return Reference.from_expressions([sp.Float(c) for c in point], name="constant")

@@ -168,6 +168,10 @@ def is_hurwitz(poly):
     an exact binary rational); for other symbol-free coefficients such as ``exp(-1)``
     or ``sqrt(2)``, a Routh table in 60-digit arithmetic (see ``_is_hurwitz_numeric``).
     """
+    if isinstance(poly, sp.Expr) and poly.free_symbols - {s}:
+        raise ParameterError("poly", f"must be a polynomial in flatnr.s, got {poly}, whose "
+                                     f"symbols {sorted(map(str, poly.free_symbols - {s}))} "
+                                     f"are not s; substitute numbers for them")
     coeffs = coefficients(poly)
     if any(isinstance(c, sp.Basic) and c.free_symbols for c in coeffs):
         raise ParameterError("poly", "coefficients contain symbols; substitute numbers first")

@@ -56,7 +56,16 @@ def _fail(model, controller, reference, n, last, status, alpha, T, dt):
                 + " or ".join(f"{factor} = 0" for factor in model.chain.singular_factors)
                 + f" of det(∂g/∂u_d) at t = {time:.6g} s")
     else:
-        r_ahead = reference.position((n - 1) * dt + T)
+        try:
+            r_ahead = reference.position((n - 1) * dt + T)
+            bad_reference = not all(math.isfinite(value) for value in r_ahead)
+        except (ArithmeticError, ValueError):
+            bad_reference = True
+        if bad_reference:
+            raise TrajectoryError(f"the reference {reference.name!r} is not finite (or not "
+                                  f"defined) at t = {(n - 1) * dt + T:.6g} s, where the loop "
+                                  f"needs r(t+T); check its expressions", time - dt,
+                                  np.asarray(last))
         name, value = _non_finite(model, controller, last, r_ahead, alpha, T, dt)
         what = (f"diverged: {name} became {value} at t = {time:.6g} s" if name else
                 f"diverged (non-finite state) at t = {time:.6g} s")
@@ -212,8 +221,9 @@ def _initial_state(model, reference, initial):
         elif c in flat and reference.start is not None:
             values[c] = reference.start[flat.index(c)]
         elif c in flat:
+            keys = ", ".join(initial_keyword(f) for f in flat if f in chain.z)
             raise ParameterError(key, f"the reference {reference.name!r} has no start; give "
-                                      f"{key}")
+                                      f"{keys}, or build the reference with start=(…)")
         else:
             raise ParameterError(key, f"the {model.name} has no default for {c}; give {key}")
     z0 = tuple(values[c] for c in chain.z)
@@ -250,7 +260,9 @@ def _steps(t_final, dt, width):
 
 def _values(value):
     """A number or an array as a list of Python values (for the messages of require_number)."""
-    return value.tolist() if isinstance(value, np.ndarray) else [value]
+    if isinstance(value, np.ndarray):
+        return [value.item()] if value.ndim == 0 else value.tolist()
+    return [value]
 
 
 def arguments(model, reference, alpha, T, dt, t_final, controller):

@@ -547,6 +547,7 @@ def test_figures_delegates_with_progress(capsys, monkeypatch, tmp_path):
     """figures OUTDIR: flatnr.figures.write_all(OUTDIR, PNG and PDF) with a progress bar on
     stderr (write_all is replaced here: the real figures take about 20 s even at
     --t-final 2)."""
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)   # the bar is drawn on a terminal
     import flatnr.figures
 
     calls = []
@@ -582,6 +583,7 @@ def test_figures_checks_outdir_first(capsys, monkeypatch, tmp_path, outdir, name
 def test_figures_error_after_the_progress_bar(capsys, monkeypatch, tmp_path):
     """A run that fails half way through the figures: the error on a line of its own
     after the unfinished progress bar."""
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)   # the bar is drawn on a terminal
     import flatnr.figures
 
     def write_all(outdir, formats, progress, t_final):
@@ -645,3 +647,12 @@ def test_cache_shows_and_clears(capsys, monkeypatch, tmp_path):
     assert status == 0 and err == "" and str(tmp_path / "cache") in out and "1 files" in out
     status, out, err = run(capsys, "cache", "--clear")
     assert status == 0 and "removed 1 files" in out and not (tmp_path / "cache").exists()
+
+
+def test_bench_refuses_record_with_output(capsys, monkeypatch, tmp_path):
+    import flatnr.bench
+
+    monkeypatch.setattr(flatnr.bench, "run", lambda *a: (_ for _ in ()).throw(AssertionError))
+    status, out, err = run(capsys, "bench", "--record", "--output", str(tmp_path / "x.json"))
+    assert_one_line_error(status, out, err, "--output", "--record")
+    assert files_in(tmp_path) == []

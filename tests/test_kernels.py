@@ -230,10 +230,26 @@ def test_a_changed_entry_is_not_loaded(fresh_cache):
 
 
 def test_cache_refuses_a_directory_others_can_write(fresh_cache):
+    """A cache directory others can write is never read: the process warns and caches in a
+    private temporary directory instead; one that is a file is treated the same way."""
     fresh_cache.mkdir(mode=0o700)
     os.chmod(fresh_cache, 0o777)
-    with pytest.raises(PermissionError, match="writable by nobody else"):
-        kernels.kernel(flatnr.unicycle.model, "direct")
+    with pytest.warns(cache.CacheWarning, match="writable by nobody else"):
+        module = kernels.kernel(flatnr.unicycle.model, "direct")
+    assert not module.__file__.startswith(str(fresh_cache))
+    assert list(fresh_cache.iterdir()) == []
+
+
+def test_cache_that_is_a_file(tmp_path, monkeypatch):
+    path = tmp_path / "a file"
+    path.write_text("")
+    monkeypatch.setenv("FLATNR_CACHE", str(path))
+    monkeypatch.setattr(kernels, "_BY_KEY", {})
+    with pytest.warns(cache.CacheWarning):
+        module = kernels.kernel(flatnr.unicycle.model, "flat")
+    assert module.euler is not None and path.read_text() == ""
+    with pytest.raises(PermissionError, match="not a directory of yours"):
+        cache.clear()
 
 
 def test_cache_is_bounded_and_cleared(fresh_cache, monkeypatch):

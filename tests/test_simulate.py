@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+import sympy as sp
 
 import flatnr
 from flatnr.errors import ParameterError, TrajectoryError
@@ -192,3 +193,46 @@ def test_derived_arrays_are_lazy_and_checked():
     assert run.inputs is first and "inputs" in vars(run)
     with pytest.raises(ParameterError, match="not a state; use one of px, py, theta, v, delta, a"):
         run.state("omega")
+
+
+# --- cases a careless new user found -----------------------------------------------------
+
+def test_a_zero_dimensional_array_is_a_number():
+    run = flatnr.simulate("unicycle", "sine", np.array(100.0), np.float64(0.02), t_final=0.01)
+    assert run.alpha == 100.0
+
+
+@pytest.mark.parametrize("call, parameter", [
+    (lambda: flatnr.simulate("unicycle", "sine", 100.0, 0.02, t_final=10**400), "t_final"),
+    (lambda: flatnr.constant(1.0), "point"),
+    (lambda: flatnr.constant(None), "point"),
+    (lambda: flatnr.simulate_batch("unicycle", "sine", alpha=[], T=0.02, t_final=0.01),
+     "alpha"),
+    (lambda: flatnr.simulate_batch("unicycle", "sine", alpha=1.0, T=0.02, method="accurate"),
+     "method"),
+    (lambda: flatnr.Reference.from_expressions([sp.I * flatnr.t, 0]), "expressions"),
+    (lambda: flatnr.Reference.from_expressions([sp.Function("f")(flatnr.t), 0]), "expressions"),
+    (lambda: flatnr.simulate("unicycle", flatnr.Reference.from_callable(
+        lambda t, order: [t], 2), 100.0, 0.02, t_final=0.01, px0=0.0, py0=0.0), "function"),
+    (lambda: flatnr.unicycle.model.with_controller(
+        "mine", sp.Matrix([sp.Function("g")(flatnr.t), 0])), "controls"),
+    (lambda: flatnr.is_hurwitz(sp.Symbol("x") + 1), "poly"),
+    (lambda: flatnr.simulate("unicycle", flatnr.constant([1.0, 1.0]), 100.0, 0.02), "px0"),
+])
+def test_careless_calls_raise_parameter_error(call, parameter):
+    with pytest.raises(ParameterError) as caught:
+        call()
+    assert caught.value.parameter == parameter
+
+
+def test_a_reference_undefined_on_the_way_is_a_trajectory_error():
+    """sqrt(t - 1) is undefined before t = 1: the run stops with the reference named."""
+    reference = flatnr.Reference.from_expressions([sp.sqrt(flatnr.t - 1), 0])
+    with pytest.raises(TrajectoryError, match="reference 'reference' is not finite"):
+        flatnr.simulate("unicycle", reference, 100.0, 0.02, t_final=0.01, px0=0.5, py0=0.5)
+
+
+def test_threshold_of_long_chains_is_immediate():
+    """k >= 4: P_0 is not Hurwitz, so no α works (decided without the Hurwitz determinants)."""
+    assert flatnr.alpha_threshold(20, 0.5) == math.inf
+    assert flatnr.alpha_threshold(3, 1.0) == pytest.approx(3 + 2 * math.sqrt(3))
