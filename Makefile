@@ -14,7 +14,8 @@ SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
 # executed notebooks and the build configuration that reads it.
 EXECUTED := _build/executed
 
-.PHONY: book test nbval unit nbval-cache unit-and-notebooks other-notebooks
+.PHONY: book test nbval unit nbval-cache unit-and-notebooks other-notebooks half-of-notebooks \
+	other-half
 
 $(STAMP): environment.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -26,9 +27,14 @@ $(CHROMIUM):
 	$(SUDO) apt-get update -qq
 	DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq chromium
 
-# Strict build: every notebook executed (forced in _config.yml), warnings are errors.
+# Strict build, warnings are errors. Every notebook is executed first, once, under nbval
+# in two processes side by side (one per core), and the build renders what they stored
+# (see `test`); `jupyter-book build .` alone would execute them itself, one by one.
 book: $(STAMP)
-	$(BIN)/jupyter-book build . --all -W -n --keep-going
+	rm -rf $(EXECUTED)
+	$(MAKE) --no-print-directory -j2 --output-sync=target half-of-notebooks other-half
+	$(BIN)/python -c "$$CACHE_CONFIG" $(EXECUTED)
+	$(BIN)/jupyter-book build . --config $(EXECUTED)/_config.yml --all -W -n --keep-going
 
 nbval: $(STAMP)
 	$(BIN)/python -m pytest --nbval-lax --nbval-current-env notebooks
@@ -47,6 +53,17 @@ NBVAL := --nbval-lax --nbval-current-env --nbval-cell-timeout=300 \
 BESIDE_UNIT := notebooks/01_nr_background.ipynb notebooks/04_flatness.ipynb \
 	notebooks/11_performance.ipynb
 OTHER_NOTEBOOKS := $(filter-out $(BESIDE_UNIT),$(sort $(wildcard notebooks/*.ipynb)))
+
+# make book splits the notebooks into two halves of about equal length.
+HALF := notebooks/09_errata.ipynb notebooks/06_equivalence.ipynb notebooks/03_root_loci.ipynb \
+	notebooks/01_nr_background.ipynb notebooks/04_flatness.ipynb
+OTHER_HALF := $(filter-out $(HALF),$(sort $(wildcard notebooks/*.ipynb)))
+
+half-of-notebooks: $(STAMP)
+	$(BIN)/python -m pytest $(NBVAL) $(HALF)
+
+other-half: $(STAMP)
+	$(BIN)/python -m pytest $(NBVAL) $(OTHER_HALF)
 
 nbval-cache: $(STAMP)
 	$(BIN)/python -m pytest $(NBVAL) notebooks
