@@ -14,7 +14,7 @@ SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
 # executed notebooks and the build configuration that reads it.
 EXECUTED := _build/executed
 
-.PHONY: book test nbval unit nbval-cache unit-and-notebooks other-notebooks half-of-notebooks \
+.PHONY: book test nbval unit unit-and-notebooks other-notebooks half-of-notebooks \
 	other-half
 
 $(STAMP): environment.txt pyproject.toml
@@ -64,9 +64,6 @@ half-of-notebooks: $(STAMP)
 
 other-half: $(STAMP)
 	$(BIN)/python -m pytest $(NBVAL) $(OTHER_HALF)
-
-nbval-cache: $(STAMP)
-	$(BIN)/python -m pytest $(NBVAL) notebooks
 
 unit-and-notebooks: $(STAMP)
 	$(BIN)/python -m pytest tests --ignore=tests/browser $(NBVAL) $(BESIDE_UNIT) --durations=5

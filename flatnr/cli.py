@@ -1,9 +1,10 @@
-"""The command line, ``python -m flatnr simulate|figures|bench``.
+"""The command line, ``python -m flatnr simulate|figures|bench|cache``.
 
 ``simulate`` runs one closed loop of §V (the paper's α, T, Euler step, horizon and
 starts by default) and prints a summary, optionally writes the samples as CSV and
 the trajectory as a figure; ``figures`` regenerates every paper figure; ``bench``
-is :func:`flatnr.bench.main`.
+runs :func:`flatnr.bench.run` and writes its table; ``cache`` shows or clears
+:mod:`flatnr.cache`.
 
 The contract of ``simulate``: status 0 and a summary on stdout on success; any bad
 argument or failed run gives status 2, nothing on stdout, one line

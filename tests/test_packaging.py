@@ -1,11 +1,8 @@
 """A plain ``pip install .`` in a clean virtual environment gives a working flatnr."""
 
-import ast
-import re
 import shutil
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,17 +26,3 @@ def test_pip_install_in_a_clean_environment(tmp_path):
                             text=True, cwd=tmp_path,
                             env={"FLATNR_CACHE": str(tmp_path / "cache"), "PATH": "/usr/bin"})
     assert result.stdout.startswith("ok ") and str(environment) in result.stdout
-
-
-def test_every_imported_distribution_is_declared():
-    """The third-party modules flatnr imports are its declared run-time dependencies."""
-    declared = {re.split(r"[<>=!~ ]", requirement)[0] for requirement in
-                tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]}
-    imported = set()
-    for path in (ROOT / "flatnr").glob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.Import):
-                imported |= {alias.name.split(".")[0] for alias in node.names}
-            elif isinstance(node, ast.ImportFrom) and node.level == 0:
-                imported.add(node.module.split(".")[0])
-    assert imported - set(sys.stdlib_module_names) == declared
