@@ -21,6 +21,8 @@ from .symbols import T, alpha, reference_ahead
 
 CONTROLLERS = ("flat", "direct", "direct+extra", "modified", "paper")
 """Controller names; "paper" stays last (only the paper's models have a printed form)."""
+DIRECT = ("direct", "direct+extra")
+"""The controllers that need z = (x_d, u_d) (Assumptions 3 and 4 of §III-C)."""
 
 
 class Controllers:
@@ -36,12 +38,18 @@ class Controllers:
 
     @property
     def names(self):
-        """The controller names of this model: :data:`CONTROLLERS`, then its own laws."""
-        return CONTROLLERS + tuple(self.model.own_controllers)
+        """The controller names of this model: :data:`CONTROLLERS` (without the direct NR when
+        z does not split into (x_d, u_d), :attr:`flatnr.chain.FlatChain.split`), then its own
+        laws."""
+        skipped = () if self.chain.split else DIRECT
+        return tuple(c for c in CONTROLLERS if c not in skipped) + tuple(
+            self.model.own_controllers)
 
     def check(self, name):
         """``name`` if it is a controller of this model, else ParameterError naming
         ``controller``."""
+        if name in DIRECT and not self.chain.split:
+            raise ParameterError("controller", self.chain.split_failure())
         if not isinstance(name, str) or name not in self.names:
             raise ParameterError("controller", f"unknown controller {name!r}; use one of "
                                                f"{', '.join(self.names)}")

@@ -157,11 +157,13 @@ def _euler_source(model, reference=None):
     sympy-derived ``reference``, from ``position(n * dt + T)`` inside the loop."""
     n, m = len(model.chain.z), model.chain.m
     z, d, y = _names("z", n), _names("d", n), _names("y", n)
-    flat = [model.chain.z.index(c) for c in model.flat_output]
+    names = {c: sp.Symbol(name) for c, name in zip(model.chain.z, z, strict=True)}
+    flat = [sp.pycode(h.xreplace(model.parameter_values).xreplace(names))
+            for h in model.flat_output]
 
     def error(row):
-        return " + ".join(f"(r[{row}, {j}] - {z[i]}) * (r[{row}, {j}] - {z[i]})"
-                          for j, i in enumerate(flat))
+        return " + ".join(f"(r[{row}, {j}] - {h}) * (r[{row}, {j}] - {h})"
+                          for j, h in enumerate(flat))
 
     def store(row):
         return "; ".join(f"samples[{row}, {i}] = {name}" for i, name in enumerate(z))

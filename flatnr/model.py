@@ -215,15 +215,27 @@ class FlatModel:
 
     def _check_chain(self):
         chain = self.chain
-        if any(chain._order(u) < 0 for u in self.inputs) or chain.r < 2:
+        orders = chain.input_orders
+        if any(order < 0 for order in orders.values()) or chain.r < 2:
             raise ParameterError("parametrisation", "Φ of the inputs must use y^(2) at least "
                                  "(k = r - 2 >= 0, §III)")
-        if len(chain.u_d) != chain.m or len(chain.x_d) != chain.m * (chain.k + 1) \
-                or len(chain.x_d) + len(chain.u_d) != len(chain.z):
+        n, total = len(self.states), sum(orders.values())
+        if n != total:
+            listed = ", ".join(f"{u.name}: {o}" for u, o in orders.items())
             raise ParameterError(
-                "parametrisation",
-                f"Assumption 4 needs {chain.m * (chain.k + 1)} components of z in ỹ and "
-                f"{chain.m} in ν, got x_d = {chain.x_d}, u_d = {chain.u_d}")
+                "inputs",
+                f"no dynamic extension of the inputs fits §III-C's construction for the "
+                f"{self.name}: Φ of the inputs uses y up to the orders {listed}, which sum to "
+                f"{total}, but there are n = {n} states; z = (x, u, u̇, …) then has "
+                f"{total - n:+d} components more than w = (ỹ, ν) whatever k, and Assumption 4 "
+                f"(z and w of the same dimension, ∂Φ/∂w invertible) cannot hold. Declare inputs "
+                f"whose orders sum to n (a static change of inputs, e.g. one that Φ gives from "
+                f"lower derivatives)")
+        late = [x.name for x, order in chain.state_orders.items() if order > chain.k + 1]
+        if late:
+            raise ParameterError("parametrisation", f"Φ of the states {late} uses y^({chain.k + 2}) "
+                                 f"= ν̇: Assumption 1 of §III-C (Φ = Φ(ỹ, ν)) fails with k = "
+                                 f"{chain.k}")
 
     def _check_flatness(self):
         key = f"check:{self.numeric_key}:{CHECK_POINTS}:{CHECK_TOLERANCE}"

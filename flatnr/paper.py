@@ -94,7 +94,7 @@ def printed_controls(model):
     """
     found = setting(model)
     if found is None:
+        others = [name for name in model.controllers.names if name != "paper"]
         raise ParameterError("controller", f"the paper prints no closed form for the "
-                                           f"{model.name}; use flat, direct, direct+extra or "
-                                           f"modified")
+                                           f"{model.name}; use {', '.join(others)}")
     return found.controls()
