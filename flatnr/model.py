@@ -233,9 +233,9 @@ class FlatModel:
                 f"lower derivatives)")
         late = [x.name for x, order in chain.state_orders.items() if order > chain.k + 1]
         if late:
-            raise ParameterError("parametrisation", f"Φ of the states {late} uses y^({chain.k + 2}) "
-                                 f"= ν̇: Assumption 1 of §III-C (Φ = Φ(ỹ, ν)) fails with k = "
-                                 f"{chain.k}")
+            raise ParameterError("parametrisation", f"Φ of the states {late} uses "
+                                 f"y^({chain.k + 2}) = ν̇: Assumption 1 of §III-C "
+                                 f"(Φ = Φ(ỹ, ν)) fails with k = {chain.k}")
 
     def _check_flatness(self):
         key = f"check:{self.numeric_key}:{CHECK_POINTS}:{CHECK_TOLERANCE}"
