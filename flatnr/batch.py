@@ -7,6 +7,7 @@ import numpy as np
 from . import kernels
 from .errors import ParameterError, require_number
 from .model import FlatModel, initial_keyword
+from .montecarlo import chunk_size, run_chunks
 from .references import Reference
 from .simulation import _SINGULAR, SINGULAR_TOLERANCE, _initial_state, _steps, _values, arguments
 
@@ -55,8 +56,20 @@ _BLOCK_BYTES = 64e6
 """Memory for the tabulated r(t_n + T) of one block of horizons."""
 
 
+def _chunk(model, reference, chunk, dt, t_final, controller, after):
+    """The per-run results of :func:`simulate_batch` for one chunk ``(alpha, T, initial)``."""
+    alpha, T, initial = chunk
+    summary = simulate_batch(model, reference, alpha=alpha, T=T, dt=dt, t_final=t_final,
+                             controller=controller, after=after, **initial)
+    return tuple(getattr(summary, name) for name in _RESULTS)
+
+
+_RESULTS = ("final_error", "max_error", "diverged", "singular", "failure_time")
+"""The fields of a BatchSummary that the runs of a chunk give."""
+
+
 def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, controller="flat",
-                   after=20.0, **initial):
+                   after=20.0, executor=None, chunk=None, **initial):
     """Many Euler runs of one closed loop, compiled and in parallel over the runs (§V).
 
     Parameters
@@ -67,6 +80,12 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         Speedups and horizons [s].
     after : float
         Start of the window of the maximum error [s].
+    executor : concurrent.futures.Executor, optional
+        None runs here; otherwise chunks of runs go through ``executor.map``
+        (:func:`flatnr.montecarlo.run_chunks`), with the same results.
+    chunk : int, optional
+        Runs per chunk with an executor (default: about
+        :data:`flatnr.montecarlo.CHUNKS` chunks).
     **initial : float or array_like, shape (runs,)
         Initial values by keyword, as in :func:`flatnr.simulate`.
 
@@ -114,6 +133,20 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         if run not in starts:
             starts[run] = _initial_state(model, reference, dict(zip(arrays, run, strict=True)))
         z0[i] = starts[run]
+    if executor is not None:
+        size = chunk_size(runs, chunk)
+        pieces = [slice(first, first + size) for first in range(0, runs, size)]
+        results = run_chunks(executor, _chunk, model, reference,
+                             [(alpha[piece], T[piece], {name: value[piece] for name, value
+                                                        in arrays.items()}) for piece in pieces],
+                             dt, t_final, controller, after)
+        final, worst, diverged, singular, failure = (np.concatenate(column)
+                                                     for column in zip(*results, strict=True))
+        return BatchSummary(
+            model=model, reference=reference, controller=controller, dt=dt, t_final=t_final,
+            after=after, alpha=alpha, T=T, z0=z0,
+            z_names=tuple(initial_keyword(c)[:-1] for c in chain.z), final_error=final,
+            max_error=worst, diverged=diverged, singular=singular, failure_time=failure)
     steps = _steps(t_final, dt, model.chain.m)
     t = np.arange(steps + 1) * dt
     r = kernels.reference_grid(reference, t)
