@@ -133,6 +133,7 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         if run not in starts:
             starts[run] = _initial_state(model, reference, dict(zip(arrays, run, strict=True)))
         z0[i] = starts[run]
+    steps = _steps(t_final, dt, model.chain.m)
     if executor is not None:
         size = chunk_size(runs, chunk)
         pieces = [slice(first, first + size) for first in range(0, runs, size)]
@@ -147,7 +148,6 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
             after=after, alpha=alpha, T=T, z0=z0,
             z_names=tuple(initial_keyword(c)[:-1] for c in chain.z), final_error=final,
             max_error=worst, diverged=diverged, singular=singular, failure_time=failure)
-    steps = _steps(t_final, dt, model.chain.m)
     t = np.arange(steps + 1) * dt
     r = kernels.reference_grid(reference, t)
     start = int(np.searchsorted(t, after))

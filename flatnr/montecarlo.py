@@ -244,7 +244,9 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         ``{name: spread}``: each run's value of the parameter ``name`` is uniform in
         ``nominal × (1 ± spread)`` (``{"l": 0.2}``: the wheelbase ±20 %, spread in [0, 1)),
         or ``{name: (low, high)}`` in those bounds. Each drawn value is a model of its own
-        (:meth:`flatnr.FlatModel.with_parameters`); the runs are grouped by their values.
+        (:meth:`flatnr.FlatModel.with_parameters`), whose code is generated and compiled
+        once (seconds per value, in the worker that runs it); the runs are sorted by
+        their values before they are chunked, so that equal values share one model.
     initial : dict, optional
         ``{keyword: spread}``: each run's initial value (a keyword of :func:`flatnr.simulate`,
         ``px0`` …) is uniform in ``nominal ± spread`` (absolute, in the state's unit), the
