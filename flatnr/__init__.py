@@ -36,6 +36,7 @@ from .linear import (
     trivial_system,
 )
 from .model import FlatModel
+from .montecarlo import monte_carlo
 from .paper import get_model
 from .references import Reference, constant, get_reference, sine, spiral
 from .routh import hurwitz_determinants, is_hurwitz, routh_table
@@ -63,6 +64,7 @@ __all__ = [
     "get_reference",
     "hurwitz_determinants",
     "is_hurwitz",
+    "monte_carlo",
     "p_alpha",
     "p_terms",
     "paper",
