@@ -37,6 +37,13 @@ def derivative_symbol(symbol, order):
     return sp.Symbol(f"{symbol.name}{_DOTS.get(order, f'_d{order}')}", real=True)
 
 
+def simplified(expression):
+    """``sympy.simplify`` of ``expression``, or its ``sympy.fu`` trigonometric form when that
+    has fewer operations (fu finds v cos θ₁ where simplify leaves a ratio of cosines)."""
+    expression = sp.simplify(expression)
+    return min((expression, sp.fu(expression)), key=sp.count_ops)
+
+
 class FlatChain:
     """The flat chain of ``model`` (a :class:`flatnr.FlatModel`), derived on first use.
 
@@ -178,7 +185,8 @@ class FlatChain:
         allowed = set(self.z) | set(self.model.parameters)
         derivatives = [self.model.flat_output]
         for j in range(1, self.k + 3):
-            derivatives.append(sp.simplify(derivatives[-1].jacobian(self.z) * self.vector_field))
+            derivatives.append((derivatives[-1].jacobian(self.z) * self.vector_field)
+                               .applyfunc(simplified))
             extra = derivatives[-1].free_symbols - allowed
             if j <= self.k + 1 and extra:
                 raise ParameterError(
@@ -210,7 +218,7 @@ class FlatChain:
 
     def in_z(self, expression):
         """``expression`` (in w) at w = Ψ(z), simplified."""
-        return sp.simplify(expression.xreplace(dict(zip(self.w, self.psi, strict=True))))
+        return expression.xreplace(dict(zip(self.w, self.psi, strict=True))).applyfunc(simplified)
 
     @derived
     def predictor(self):
@@ -221,10 +229,16 @@ class FlatChain:
     @derived
     def dg_du(self):
         """∂g/∂u_d, the Jacobian the direct NR inverts (eq. controller); only when
-        :attr:`split` holds."""
+        :attr:`split` holds.
+
+        Computed as T^(k+1)/(k+1)! ∂y^(k+1)/∂u_d: with the split, ỹ(z) does not depend on
+        u_d (§III-C, ∂ỹ/∂u = 0 from the block structure of dΨ/dz), an identity sympy's
+        simplification does not always find by itself.
+        """
         if not self.split:
             raise ParameterError("controller", self.split_failure())
-        return sp.simplify(self.predictor.jacobian(self.u_d))
+        return (T ** (self.k + 1) / sp.factorial(self.k + 1)
+                * self.flag[self.k + 1].jacobian(self.u_d)).applyfunc(simplified)
 
     def split_failure(self):
         """Why z does not split into (x_d, u_d) (Assumption 3 of §III-C), in one sentence."""
@@ -244,7 +258,7 @@ class FlatChain:
         and ``cos δ``).
         """
         jacobian = self.dg_du if self.split else self.du_dnu
-        numerator, denominator = sp.fraction(sp.factor(sp.simplify(jacobian.det())))
+        numerator, denominator = sp.fraction(sp.factor(simplified(jacobian.det())))
         return tuple(factor for part in (numerator, denominator)
                      for factor, _ in sp.factor_list(part)[1]
                      if factor.free_symbols & set(self.z))
