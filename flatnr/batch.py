@@ -132,7 +132,7 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
                    np.empty((len(members), len(chain.z))))
         kernel.batch(z0[members], blocks.reshape(len(chosen), steps + 1, chain.m),
                      block[members] - first, alpha[members], T[members], dt, r, start,
-                     SINGULAR_TOLERANCE, *outputs)
+                     SINGULAR_TOLERANCE, model.numeric.parameter_array, *outputs)
         for array, output in zip((status, index, final, worst, last), outputs, strict=True):
             array[members] = output
     diverged = status != 0

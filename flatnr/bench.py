@@ -311,7 +311,8 @@ def per_step(model_name, controller, repeats):
 
     def run():
         return kernel.euler(np.array(z0), r_ahead, np.empty((0, model.chain.m)), 0,
-                            setting.alpha, setting.T, DT, SINGULAR_TOLERANCE, *arrays)
+                            setting.alpha, setting.T, DT, SINGULAR_TOLERANCE,
+                            model.numeric.parameter_array, *arrays)
 
     run()
     seconds, (status, *_) = _median(run, repeats)

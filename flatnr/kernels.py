@@ -1,13 +1,18 @@
 """The compiled Euler core, generated from a FlatModel declaration (§V's scheme).
 
-:meth:`flatnr.numeric.NumericModel.closed_loop` lambdifies ż = F(z, r(t+T)) with
-sympy (math module, cse). The source of that very function, and of the singular
-product of ∂g/∂u_d, is written with a forward-Euler loop into a module of the
-cache (:mod:`flatnr.cache`: named by the hash of its text, verified before it is
-imported) and compiled by numba with ``cache=True``: the arithmetic is the
-reference loop's, expression for expression, and the machine code is reused
-between processes. The module is found again by a key of the declaration, the
-parameter values and the controller, so a warm process generates nothing. A
+:meth:`flatnr.numeric.NumericModel.parts` lambdifies the pieces of ż = F(z, r(t+T))
+with sympy (math module, cse): the controller's u̇_d, the inputs, the dynamics f(x, u),
+the rates of the extended inputs and the singular product of ∂g/∂u_d. Their sources
+are written with a forward-Euler loop into a module of the cache (:mod:`flatnr.cache`:
+named by the hash of its text, verified before it is imported) and compiled by numba
+with ``cache=True``; the machine code is reused between processes. The same pieces,
+with the plant's f(x, u) apart from the controller's model, make the loop under real
+conditions (:func:`real`: input and state limits, anti-windup, measurement noise,
+actuation delay, a mismatched plant; §V's scheme otherwise). The parameter values are
+arguments of the compiled functions, so
+the module is found again by a key of the declaration and the controller only: a
+warm process, or a model with other parameter values
+(:meth:`flatnr.FlatModel.with_parameters`), generates and compiles nothing. A
 sympy-derived reference r(t) is compiled the same way, either to tabulate
 r(t_n + T) on the grid before the loop (:func:`reference_grid`) or, fused, inside
 a loop that evaluates r(n dt + T) itself (:func:`fused`: the same expressions and
@@ -39,19 +44,20 @@ from numba import njit, prange
 _KERNEL = '''
 
 @njit(cache=True, error_model="numpy")
-def euler(z, {ahead}, r, start, alpha, T, dt, tolerance, samples, crossings, last):
-    """Forward Euler z_(n+1) = z_n + dt F(z_n, {ahead_n}) for n < {steps_doc}.
+def euler(z, {ahead}, r, start, alpha, T, dt, tolerance, parameters, samples, crossings, last):
+    \"\"\"Forward Euler z_(n+1) = z_n + dt F(z_n, {ahead_n}) for n < {steps_doc}.
 
-    Stores z_n in ``samples`` unless it is empty, and the steps n at which the
-    singular product changed sign in ``crossings`` (as many as it holds); tracks
-    |r[n] - p_n| (its square; max over n >= start) unless ``r`` is empty. Returns
-    (status, n, crossings found, last error, max error): status 0, or 2 when z_n
-    is not finite, 3 when |singular(z_n)| < tolerance; ``last`` then holds z_(n-1).
-    """
+    F is ``field`` at the parameter values ``parameters``. Stores z_n in ``samples``
+    unless it is empty, and the steps n at which the singular product changed sign in
+    ``crossings`` (as many as it holds); tracks |r[n] - p_n| (its square; max over
+    n >= start) unless ``r`` is empty. Returns (status, n, crossings found, last error,
+    max error): status 0, or 2 when z_n is not finite, 3 when |singular(z_n)| <
+    tolerance; ``last`` then holds z_(n-1).
+    \"\"\"
     {z} = {z_items}
-    keep = samples.shape[0] > 0
+{unpack_p}    keep = samples.shape[0] > 0
     track = r.shape[0] > 0
-    previous = singular({z})
+    previous = singular({z}{p})
     found = 0
     if keep:
         {store_0}
@@ -62,12 +68,12 @@ def euler(z, {ahead}, r, start, alpha, T, dt, tolerance, samples, crossings, las
         if start == 0:
             worst = error
 {steps_line}    for n in range(steps):
-{reference_n}        {d} = field({z}, {r_ahead_n}, alpha, T)
-        {y} = {z_plus_d}
+{reference_n}        {d}, = field({z}, {r_ahead_n}, alpha, T{p})
+        {y} = {z_plus_d_field}
         if not ({y_finite}):
             {save_last}
             return 2, n + 1, found, math.sqrt(error), math.sqrt(worst)
-        product = singular({y})
+        product = singular({y}{p})
         if not abs(product) >= tolerance:
             {save_last}
             return 3, n + 1, found, math.sqrt(error), math.sqrt(worst)
@@ -86,18 +92,100 @@ def euler(z, {ahead}, r, start, alpha, T, dt, tolerance, samples, crossings, las
     return 0, steps, found, math.sqrt(error), math.sqrt(worst)
 '''
 
+_REAL = '''
+
+@njit(cache=True, error_model="numpy")
+def real(z, r_ahead, r, start, alpha, T, dt, tolerance, parameters, plant_parameters, low,
+         high, windup, sigma, seed, delay, samples, applied, saturated, crossings, last):
+    \"\"\":func:`euler` under real conditions (:func:`flatnr.simulate`'s limits, windup,
+    noise, delay and plant), r(t_n + T) = r_ahead[n].
+
+    Per step n: the controller sees m_n = z_n plus sigma * N(0, 1) on the measured
+    components (numba's generator, seeded with ``seed`` when any sigma > 0), computes
+    u̇_d and the inputs u_n; the plant receives v_n = clip(u_(max(n - delay, 0)), low,
+    high) (a ring buffer of delay + 1 inputs) and steps x_(n+1) = clip(x_n + dt
+    plant(x_n, v_n)); the controller's integrators step by dt ``extension(m_n, u̇_d)``,
+    then ``windup`` 0 keeps them, 1 clips them into their input's limits, 2 restarts
+    them from v_n. ``low``/``high``: the inputs', then the states' limits; ``saturated``
+    counts the steps n < steps with a clipped v_n or x_(n+1) in the same order.
+    ``applied`` (unless empty) holds v_n. Returns as :func:`euler`.
+    \"\"\"
+    {z} = {z_items}
+{unpack_p}{unpack_q}    keep = samples.shape[0] > 0
+    track = r.shape[0] > 0
+    noisy = False
+    for i in range(sigma.shape[0]):
+        if sigma[i] > 0:
+            noisy = True
+    if noisy:
+        np.random.seed(seed)
+    buffer = np.empty((delay + 1, {n_u}))
+    previous = singular({z}{p})
+    found = 0
+    error = math.nan
+    worst = -math.inf
+    steps = r_ahead.shape[0] - 1
+    for n in range(steps + 1):
+{measure}        {c}, = controls({m}, {r_ahead_n}, alpha, T{p})
+        {u}, = inputs({m}, {c}{p})
+        slot = n % (delay + 1)
+        {buffer_in}
+        read = (n - delay) % (delay + 1) if n >= delay else 0
+        {v}, = {buffer_out}
+{clip_v}        if keep:
+            {store_n0}
+            {store_v}
+        if track:
+            error = {error_n0}
+            if n >= start and error > worst:
+                worst = error
+        if n == steps:
+            break
+        {dx}, = plant({x}, {v}{q})
+{extension_m}        {y} = {z_plus_d}
+{clip_y}{windup}        if not ({y_finite}):
+            {save_last}
+            return 2, n + 1, found, math.sqrt(error), math.sqrt(worst)
+        product = singular({y}{p})
+        if not abs(product) >= tolerance:
+            {save_last}
+            return 3, n + 1, found, math.sqrt(error), math.sqrt(worst)
+        {z} = {y}
+        if product * previous < 0:
+            if found < crossings.shape[0]:
+                crossings[found] = n + 1
+            found += 1
+        previous = product
+    return 0, steps, found, math.sqrt(error), math.sqrt(worst)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def batch_real(z0, blocks, block, alpha, T, dt, r, start, tolerance, parameters,
+               plant_parameters, low, high, windup, sigma, seeds, delay, status, index, final,
+               worst, last, saturated):
+    \"\"\":func:`real` for each run i (prange): z0[i], r_ahead blocks[block[i]], seeds[i].\"\"\"
+    for i in prange(z0.shape[0]):
+        samples = np.empty((0, z0.shape[1]))
+        applied = np.empty((0, {n_u}))
+        crossings = np.empty(0, dtype=np.int64)
+        status[i], index[i], _, final[i], worst[i] = real(
+            z0[i], blocks[block[i]], r, start, alpha[i], T[i], dt, tolerance, parameters,
+            plant_parameters, low, high, windup, sigma, seeds[i], delay, samples, applied,
+            saturated[i], crossings, last[i])
+'''
+
 _BATCH = '''
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def batch(z0, blocks, block, alpha, T, dt, r, start, tolerance, status, index, final, worst,
-          last):
+def batch(z0, blocks, block, alpha, T, dt, r, start, tolerance, parameters, status, index,
+          final, worst, last):
     """:func:`euler` for each run i (prange): initial z0[i], r_ahead blocks[block[i]]."""
     for i in prange(z0.shape[0]):
         samples = np.empty((0, z0.shape[1]))
         crossings = np.empty(0, dtype=np.int64)
         status[i], index[i], _, final[i], worst[i] = euler(
-            z0[i], blocks[block[i]], r, start, alpha[i], T[i], dt, tolerance, samples,
-            crossings, last[i])
+            z0[i], blocks[block[i]], r, start, alpha[i], T[i], dt, tolerance, parameters,
+            samples, crossings, last[i])
 '''
 
 _GRID = '''
@@ -152,12 +240,21 @@ def _names(prefix, count):
     return [f"{prefix}_{i}" for i in range(count)]
 
 
-def _euler_source(model, reference=None):
-    """The Euler loop of ``model``: r(t_n + T) read from the grid ``r_ahead`` or, given a
-    sympy-derived ``reference``, from ``position(n * dt + T)`` inside the loop."""
-    n, m = len(model.chain.z), model.chain.m
-    z, d, y = _names("z", n), _names("d", n), _names("y", n)
-    flat = [model.chain.z.index(c) for c in model.flat_output]
+def _unpack(prefix, array, count):
+    return "".join(f"    {prefix}_{i} = {array}[{i}]\n" for i in range(count))
+
+
+def _tail(names):
+    return "".join(f", {name}" for name in names)
+
+
+def _common(model):
+    """The format fields shared by :data:`_KERNEL` and :data:`_REAL`."""
+    n, m, rows = len(model.chain.z), model.chain.m, len(model.states)
+    z, y = _names("z", n), _names("y", n)
+    c, u, dx = _names("c", m), _names("u", len(model.inputs)), _names("d", rows)
+    e = _names("e", n - rows)
+    flat = [model.chain.z.index(f) for f in model.flat_output]
 
     def error(row):
         return " + ".join(f"(r[{row}, {j}] - {z[i]}) * (r[{row}, {j}] - {z[i]})"
@@ -166,6 +263,29 @@ def _euler_source(model, reference=None):
     def store(row):
         return "; ".join(f"samples[{row}, {i}] = {name}" for i, name in enumerate(z))
 
+    p = _names("p", len(model.numeric.parameters))
+    return dict(
+        z=", ".join(z), y=", ".join(y), c=", ".join(c), u=", ".join(u), dx=", ".join(dx),
+        x=", ".join(z[:rows]),
+        z_items=", ".join(f"z[{i}]" for i in range(n)), p=_tail(p),
+        unpack_p=_unpack("p", "parameters", len(p)),
+        store_0=store(0), store_n=store("n + 1"), store_n0=store("n"),
+        error_0=error(0), error_n=error("n + 1"), error_n0=error("n"),
+        z_plus_d=", ".join(f"{a} + dt * {b}" for a, b in zip(z, dx + e, strict=True)),
+        d=", ".join(_names("f", n)),
+        z_plus_d_field=", ".join(f"{a} + dt * {b}" for a, b in zip(z, _names("f", n),
+                                                                     strict=True)),
+        y_finite=" and ".join(f"math.isfinite({name})" for name in y),
+        save_last="; ".join(f"last[{i}] = {name}" for i, name in enumerate(z)),
+        n_u=len(u), names=(z, y, c, u, e, p))
+
+
+def _euler_source(model, reference=None):
+    """The Euler loop of ``model``: r(t_n + T) read from the grid ``r_ahead`` or, given a
+    sympy-derived ``reference``, from ``position(n * dt + T)`` inside the loop."""
+    m = model.chain.m
+    fields = _common(model)
+    fields.pop("names")
     if reference is None:
         ahead = dict(ahead="r_ahead", ahead_n="r_ahead[n]", steps_doc="len(r_ahead) - 1",
                      steps_line="    steps = r_ahead.shape[0] - 1\n", reference_n="",
@@ -176,33 +296,85 @@ def _euler_source(model, reference=None):
                      steps_line="",
                      reference_n=f"        {', '.join(q)}, = position(n * dt + T)\n",
                      r_ahead_n=", ".join(q))
-    return _KERNEL.format(
-        z=", ".join(z), d=", ".join(d), y=", ".join(y),
-        z_items=", ".join(f"z[{i}]" for i in range(n)),
-        store_0=store(0), store_n=store("n + 1"), error_0=error(0), error_n=error("n + 1"),
-        z_plus_d=", ".join(f"{a} + dt * {b}" for a, b in zip(z, d, strict=True)),
-        y_finite=" and ".join(f"math.isfinite({name})" for name in y),
-        save_last="; ".join(f"last[{i}] = {name}" for i, name in enumerate(z)), **ahead)
+    return _KERNEL.format(**fields, **ahead)
+
+
+def _real_source(model, plant):
+    """The loop :data:`_REAL` of ``model``'s controller on the FlatModel ``plant``."""
+    rows, inputs = len(model.states), len(model.inputs)
+    fields = _common(model)
+    z, y, c, u, e, p = fields.pop("names")
+    q = _names("q", len(plant.numeric.parameters))
+    measured = _names("m", rows)
+    received = _names("v", inputs)
+    m = measured + z[rows:]
+    measure = "".join(f"        {measured[i]} = {z[i]}\n        if sigma[{i}] > 0:\n"
+                      f"            {measured[i]} += sigma[{i}] * np.random.standard_normal()\n"
+                      for i in range(rows))
+
+    def clip(name, index, received):
+        """Clip ``name`` into [low, high][index], counting the steps (of the time spent,
+        n < steps, for a received input)."""
+        count_line = (f"\n{' ' * 12}if n < steps:\n{' ' * 16}saturated[{index}] += 1"
+                      if received else f"\n{' ' * 12}saturated[{index}] += 1")
+        return (f"        if {name} < low[{index}]:\n"
+                f"            {name} = low[{index}]{count_line}\n"
+                f"        elif {name} > high[{index}]:\n            {name} = high[{index}]"
+                f"{count_line}\n")
+
+    windup = ""
+    for j, component in enumerate(model.chain.z[rows:]):
+        if component in model.inputs:
+            k = model.inputs.index(component)
+            name = y[rows + j]
+            windup += (f"        if windup == 1:\n            {name} = min(max({name}, low[{k}]), "
+                       f"high[{k}])\n        elif windup == 2:\n            {name} = "
+                       f"{received[k]} + dt * {e[j]}\n")
+    fields.update(
+        measure=measure, m=", ".join(m), v=", ".join(received), q=_tail(q),
+        unpack_q=_unpack("q", "plant_parameters", len(q)),
+        r_ahead_n=", ".join(f"r_ahead[n, {j}]" for j in range(model.chain.m)),
+        buffer_in="; ".join(f"buffer[slot, {k}] = {name}" for k, name in enumerate(u)),
+        buffer_out=", ".join(f"buffer[read, {k}]" for k in range(inputs)),
+        clip_v="".join(clip(name, k, True) for k, name in enumerate(received)),
+        store_v="; ".join(f"applied[n, {k}] = {name}" for k, name in enumerate(received)),
+        extension_m=(f"        {', '.join(e)}, = extension({', '.join(m)}, {fields['c']}"
+                     f"{fields['p']})\n" if e else ""),
+        clip_y="".join(clip(y[i], inputs + i, False) for i in range(rows)),
+        windup=windup)
+    return _REAL.format(**fields)
 
 
 def _model_source(model, controller):
-    """``field`` (:meth:`flatnr.numeric.NumericModel.closed_loop`'s source) and ``singular``."""
-    return (_jitted(model.numeric.closed_loop(controller), "field")
-            + _jitted(model.numeric.singular_product(), "singular"))
+    """``field``, ``controls``, ``inputs``, ``dynamics``, ``extension`` and ``singular``
+    (:meth:`flatnr.numeric.NumericModel.parts`, parameters as arguments)."""
+    parts = model.numeric.parts(controller)
+    return "".join(_jitted(parts[name], name) for name in ("field", "controls", "inputs",
+                                                           "dynamics", "extension", "singular"))
 
 
 def kernel_source(model, controller):
-    """The generated module of ``model`` under ``controller``: ``field``, ``singular``,
-    ``euler`` and ``batch``."""
+    """The generated module of ``model`` under ``controller``: the parts of
+    :func:`_model_source`, ``euler`` and ``batch``."""
     return (_HEADER.format(what=f"the {model.name} under the {controller!r} controller")
             + _model_source(model, controller) + _euler_source(model) + _BATCH)
 
 
+def real_source(model, controller, plant):
+    """The generated module of ``model``'s ``controller`` on the FlatModel ``plant`` (with
+    the states and inputs of ``model``): :func:`kernel_source`'s parts, ``plant``
+    (the plant's f(x, u), its parameters as arguments), ``real`` and ``batch_real``."""
+    return (_HEADER.format(what=f"the {model.name} under the {controller!r} controller, "
+                                f"on the plant {plant.name}")
+            + _model_source(model, controller) + _jitted(plant.numeric.dynamics(), "plant")
+            + _real_source(model, plant))
+
+
 def fused_source(model, controller, reference):
     """The generated module of ``model`` under ``controller`` tracking the sympy-derived
-    ``reference``: :func:`kernel_source`'s ``field`` and ``singular``,
-    :func:`grid_source`'s ``position`` and an ``euler`` that evaluates r(n dt + T) in the
-    loop, as ``grid`` tabulates it (the same expressions, so the same values)."""
+    ``reference``: :func:`kernel_source`'s parts, :func:`grid_source`'s ``position`` and an
+    ``euler`` that evaluates r(n dt + T) in the loop, as ``grid`` tabulates it (the same
+    expressions, so the same values)."""
     return (_HEADER.format(what=f"the {model.name} under the {controller!r} controller, "
                                 f"tracking the reference {reference.name!r}")
             + _model_source(model, controller) + _jitted(reference.position, "position")
@@ -216,15 +388,22 @@ def _controller_key(model, controller):
 
 
 def kernel(model, controller):
-    """The compiled module of :func:`kernel_source`, generated once per declaration,
-    parameter values and controller."""
-    return _load(f"kernel:{model.numeric_key}:{_controller_key(model, controller)}",
+    """The compiled module of :func:`kernel_source`, generated once per declaration and
+    controller (the parameter values are run-time arguments)."""
+    return _load(f"kernel:{model.declaration_key}:{_controller_key(model, controller)}",
                  lambda: kernel_source(model, controller))
+
+
+def real(model, controller, plant):
+    """The compiled module of :func:`real_source`, once per declaration, controller and
+    plant declaration."""
+    return _load(f"real:{model.declaration_key}:{_controller_key(model, controller)}:"
+                 f"{plant.declaration_key}", lambda: real_source(model, controller, plant))
 
 
 def fused(model, controller, reference):
     """The compiled module of :func:`fused_source` (``reference.expressions`` must be set)."""
-    return _load(f"fused:{model.numeric_key}:{_controller_key(model, controller)}:"
+    return _load(f"fused:{model.declaration_key}:{_controller_key(model, controller)}:"
                  f"{reference.key}", lambda: fused_source(model, controller, reference))
 
 
@@ -253,27 +432,28 @@ def python_euler(model, controller, position, z, alpha, T, dt, steps):
     """The plain-Python reference of the compiled ``euler``: the same protocol and results.
 
     Forward Euler z_(n+1) = z_n + dt F(z_n, position(n dt + T)) with the scalar closed
-    loop of :meth:`flatnr.numeric.NumericModel.closed_loop`. Returns ``(status, n,
-    samples, crossings, last)``: status 0, 2 (z_n not finite) or 3 (on the singular
-    set) at step n, ``last`` then z_(n-1); ``crossings`` the steps at which the singular
-    product changed sign.
+    loop ``field`` of :meth:`flatnr.numeric.NumericModel.parts` (the compiled loop's
+    expressions, parameters as arguments). Returns ``(status, n, samples,
+    crossings, last)``: status 0, 2 (z_n not finite) or 3 (on the singular set) at step
+    n, ``last`` then z_(n-1); ``crossings`` the steps at which the singular product
+    changed sign.
     """
-    field = model.numeric.closed_loop(controller)
-    singular = model.numeric.singular_product()
+    parts, p = model.numeric.parts(controller), tuple(model.numeric.parameter_array)
+    field, singular = parts["field"], parts["singular"]
     samples = np.empty((steps + 1, len(z)))
     samples[0] = z
-    previous = singular(*z)
+    previous = singular(*z, *p)
     crossings = []
     for n in range(steps):
         try:
-            derivative = field(*z, *position(n * dt + T), alpha, T)
+            derivative = field(*z, *position(n * dt + T), alpha, T, *p)
             following = tuple(value + dt * rate for value, rate in zip(z, derivative,
                                                                         strict=True))
         except (ArithmeticError, ValueError):
             return 2, n + 1, samples[:n + 1], crossings, np.array(z)
         if not all(np.isfinite(following)):
             return 2, n + 1, samples[:n + 1], crossings, np.array(z)
-        product = singular(*following)
+        product = singular(*following, *p)
         if not abs(product) >= 1e-9:
             return 3, n + 1, samples[:n + 1], crossings, np.array(z)
         if product * previous < 0:

@@ -1,10 +1,12 @@
 """Numeric functions of a declared model, lambdified from its chain and controllers.
 
 Parameter values are substituted before lambdify; each function is generated once
-per model object. Scalar functions (math module) take and return plain floats and
-are the ones the compiled core is generated from; vector functions (numpy) take
-arrays of shape ``(len(arguments), …)`` column by column and return arrays of shape
-``(len(outputs), …)``.
+per model object. Scalar functions (math module) take and return plain floats; vector
+functions (numpy) take arrays of shape ``(len(arguments), …)`` column by column and
+return arrays of shape ``(len(outputs), …)``. The parts the compiled core is generated
+from (:meth:`NumericModel.parts`) keep the parameters as trailing arguments instead,
+so the generated code depends on the declaration only and the values are passed at run
+time (:attr:`NumericModel.parameter_array`).
 """
 
 import numpy as np
@@ -38,6 +40,66 @@ class NumericModel:
 
     def __repr__(self):
         return f"<NumericModel of the {self.model.name}>"
+
+    @property
+    def parameters(self):
+        """The parameter symbols in the order the compiled core takes their values (by name)."""
+        return tuple(sorted(self.model.parameters, key=lambda symbol: symbol.name))
+
+    @property
+    def parameter_array(self):
+        """The parameter values in the order of :attr:`parameters`, shape (len(parameters),)."""
+        values = self.model.parameter_values
+        return np.array([values[symbol] for symbol in self.parameters], dtype=float)
+
+    def parts(self, controller):
+        """The scalar (math module) functions the compiled core is generated from, each with
+        the :attr:`parameters` as trailing arguments (values not substituted):
+
+        * ``controls(*z, *r_ahead, alpha, T, *p)``: u̇_d of ``controller``;
+        * ``inputs(*z, *u̇_d, *p)``: the model inputs u (extended ones are components of z);
+        * ``dynamics(*x, *u, *p)``: the model's f(x, u);
+        * ``extension(*z, *u̇_d, *p)``: the rates of the components of z beyond x (the
+          controller's integrators, the dynamically extended inputs);
+        * ``singular(*z, *p)``: the singular product of ∂g/∂u_d;
+        * ``field(*z, *r_ahead, alpha, T, *p)``: :meth:`closed_loop`'s F(z, r(t+T)), the
+          others composed and simplified by sympy (the paper's loop, :func:`flatnr.simulate`
+          without real conditions).
+
+        Returns
+        -------
+        dict of str to function
+        """
+        key = ("parts", controller)
+        if key not in self._functions:
+            chain, model, p = self.chain, self.model, list(self.parameters)
+            rows = len(model.states)
+            expressions = {
+                "controls": ([*self.loop_arguments, *p], model.controllers[controller]),
+                "inputs": ([*chain.z, *chain.controls, *p],
+                           [chain.recovered.get(u, u) for u in model.inputs]),
+                "extension": ([*chain.z, *chain.controls, *p], chain.vector_field[rows:, :]),
+            }
+            self._functions[key] = {
+                name: _lambdify(arguments, tuple(sp.sympify(e) for e in values), vector=False)
+                for name, (arguments, values) in expressions.items()}
+            self._functions[key]["singular"] = _lambdify(
+                [*chain.z, *p], sp.Mul(*chain.singular_factors), vector=False)
+            self._functions[key]["dynamics"] = self.dynamics()
+            self._functions[key]["field"] = _lambdify(
+                [*self.loop_arguments, *p], tuple(self.closed_loop_field(controller)),
+                vector=False)
+        return self._functions[key]
+
+    def dynamics(self):
+        """Scalar f(x, u): ``f(*x, *u, *p) -> tuple`` with the :attr:`parameters` as trailing
+        arguments (math module); the plant of the compiled core."""
+        if "dynamics" not in self._functions:
+            model = self.model
+            self._functions["dynamics"] = _lambdify(
+                [*model.states, *model.inputs, *self.parameters], tuple(model.dynamics),
+                vector=False)
+        return self._functions["dynamics"]
 
     def _function(self, key, arguments, expressions, *, vector):
         if (key, vector) not in self._functions:

@@ -299,12 +299,12 @@ def _euler(model, controller, reference, z0, alpha, T, dt, steps):
     if reference.expressions is None:
         r_ahead = kernels.reference_grid(reference, np.arange(steps + 1) * dt + T)
         status, index, found, _, _ = kernels.kernel(model, controller).euler(
-            np.array(z0), r_ahead, empty, 0, alpha, T, dt, SINGULAR_TOLERANCE, samples,
-            crossings, last)
+            np.array(z0), r_ahead, empty, 0, alpha, T, dt, SINGULAR_TOLERANCE,
+            model.numeric.parameter_array, samples, crossings, last)
     else:
         status, index, found, _, _ = kernels.fused(model, controller, reference).euler(
-            np.array(z0), steps, empty, 0, alpha, T, dt, SINGULAR_TOLERANCE, samples,
-            crossings, last)
+            np.array(z0), steps, empty, 0, alpha, T, dt, SINGULAR_TOLERANCE,
+            model.numeric.parameter_array, samples, crossings, last)
     if status:
         _fail(model, controller, reference, index, last, status, alpha, T, dt)
     return samples, tuple(int(n) * dt for n in crossings[:found])

@@ -144,13 +144,13 @@ def _grid_and_fused(model, reference, alpha, T, controller, t_final, **initial):
         empty = np.empty((0, 2))
         if fused:
             result = kernels.fused(model, controller, reference).euler(
-                z0.copy(), steps, empty, 0, alpha, T, DT, SINGULAR_TOLERANCE, samples,
-                crossings, last)
+                z0.copy(), steps, empty, 0, alpha, T, DT, SINGULAR_TOLERANCE,
+                model.numeric.parameter_array, samples, crossings, last)
         else:
             grid = kernels.reference_grid(reference, np.arange(steps + 1) * DT + T)
             result = kernels.kernel(model, controller).euler(
-                z0.copy(), grid, empty, 0, alpha, T, DT, SINGULAR_TOLERANCE, samples,
-                crossings, last)
+                z0.copy(), grid, empty, 0, alpha, T, DT, SINGULAR_TOLERANCE,
+                model.numeric.parameter_array, samples, crossings, last)
         status, n, found = result[:3]
         outputs.append((status, n, samples[:n + (status == 0)], crossings[:found], last))
     return outputs
