@@ -25,8 +25,8 @@ integrators, the bicycle's ``a``, the unicycle's ``v``):
    the limits of their input (conditional integration: held inside the limits); "reinit"
    re-initialises them from what the plant received, e_(n+1) = v_n + dt ė (the
    controller's flat state restarts each step from the measured state and the applied
-   input; without a delay this equals "clamp", with one it forgets the inputs still in
-   the buffer).
+   input: it leaves the limits by at most one step dt ė, which the plant clips; with a
+   delay it forgets the inputs still in the buffer).
 
 No maintained library runs an NR controller under these conditions in a compiled loop;
 this module and :func:`flatnr.kernels.real` are written by hand.

@@ -8,12 +8,12 @@ the reference and the tracking error) are computed when first read.
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
-from . import kernels, paper
+from . import kernels, paper, plants
 from .errors import ParameterError, TrajectoryError, require_number
 from .model import FlatModel, initial_keyword
 from .references import Reference, get_reference
@@ -107,6 +107,17 @@ class Simulation:
     singular_crossings : tuple of float
         Times at which the singular product of ∂g/∂u_d changed sign between two
         samples (the Euler map steps across the singular set in the paper's transients).
+    applied : numpy.ndarray, shape (N, len(input_names)), or None
+        Under real conditions, the inputs the plant received (clipped, delayed); then
+        also :attr:`inputs`. None for the paper's loop.
+    saturated : dict of str to float
+        Time [s] spent saturated per limited name (steps with a clipped input or state,
+        times dt).
+    seed : int or None
+        The seed of the measurement noise.
+    plant_state : numpy.ndarray or None
+        The state of a :class:`flatnr.plants.Plant` (z then holds what it showed the
+        controller, without noise, and the controller's integrators).
 
     Derived arrays are computed when first read; a non-finite value in one raises
     :class:`flatnr.TrajectoryError`.
@@ -122,6 +133,10 @@ class Simulation:
     t: np.ndarray
     z: np.ndarray
     singular_crossings: tuple
+    applied: np.ndarray = None
+    saturated: dict = field(default_factory=dict)
+    seed: int = None
+    plant_state: np.ndarray = None
 
     @property
     def z_names(self):
@@ -166,6 +181,8 @@ class Simulation:
 
     @cached_property
     def inputs(self):
+        if self.applied is not None:
+            return self.applied
         values = self.model.numeric.inputs(self.z.T, self.controls.T).T
         return _check_finite("the inputs", values, self.t)
 
@@ -369,8 +386,40 @@ def _accurate(model, controller, reference, z0, alpha, T, dt, steps):
     return samples, tuple(float(time) for time in crossings)
 
 
+def _real(model, controller, reference, z0, alpha, T, dt, steps, conditions):
+    """The loop of :mod:`flatnr.plants` in the compiled core, or in Python for a Plant."""
+    r_ahead = kernels.reference_grid(reference, np.arange(steps + 1) * dt + T)
+    seed = conditions.seed
+    if seed is None:
+        seed = int(np.random.default_rng().integers(plants.SEED_LIMIT)) if conditions.noisy \
+            else 0
+    if isinstance(conditions.plant, plants.Plant):
+        status, index, samples, applied, states, counts, crossings = plants.python_loop(
+            model, controller, conditions, np.array(z0), r_ahead, alpha, T, dt, seed)
+        if status:
+            _fail(model, controller, reference, index, samples[-1], status, alpha, T, dt)
+        return samples, crossings, dict(applied=applied, plant_state=states, seed=seed,
+                                        saturated=plants.saturated_seconds(conditions,
+                                                                           counts, dt))
+    plant = conditions.plant or model
+    samples, last = np.empty((steps + 1, len(z0))), np.empty(len(z0))
+    applied = np.empty((steps + 1, len(model.inputs)))
+    crossings, counts = np.empty(steps, dtype=np.int64), np.zeros(len(conditions.low), np.int64)
+    status, index, found, _, _ = kernels.real(model, controller, plant).real(
+        np.array(z0), r_ahead, np.empty((0, model.chain.m)), 0, alpha, T, dt,
+        SINGULAR_TOLERANCE, model.numeric.parameter_array, plant.numeric.parameter_array,
+        conditions.low, conditions.high, conditions.windup, conditions.sigma, seed,
+        conditions.delay, samples, applied, counts, crossings, last)
+    if status:
+        _fail(model, controller, reference, index, last, status, alpha, T, dt)
+    return samples, crossings[:found], dict(
+        applied=applied, seed=seed if conditions.noisy else None,
+        saturated=plants.saturated_seconds(conditions, counts, dt))
+
+
 def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="flat",
-             method="euler", **initial):
+             method="euler", limits=None, windup="none", noise=None, seed=None, delay=0.0,
+             plant=None, **initial):
     """Simulate ``model`` tracking ``reference`` under an NR ``controller`` (§V).
 
     Parameters
@@ -392,10 +441,34 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
         :meth:`FlatModel.with_controller`.
     method : str
         "euler" (the paper's forward Euler, compiled) or "accurate" (DOP853, rtol 1e-11).
+    limits : dict, optional
+        ``{name: (low, high)}`` (None for no bound) on inputs (``"a"``, ``"omega_delta"``)
+        and model states (``"v"``, ``"delta"``), applied in the plant: it receives the
+        clipped input, a limited state is clipped after each step (:mod:`flatnr.plants`).
+    windup : str
+        The controller's integrators (the extended inputs in z) under limits: "none",
+        "clamp" or "reinit", defined in :mod:`flatnr.plants`.
+    noise : dict, optional
+        ``{state: sigma}``: Gaussian noise on the model states the controller measures
+        (the plant keeps the true state).
+    seed : int, optional
+        The noise's seed in [0, 2**32) (numba's generator in the compiled core, bit for bit
+        reproducible); drawn at random when not given (then :attr:`Simulation.seed`).
+    delay : float
+        Actuation delay [s], rounded to the nearest whole number of steps dt: the plant
+        receives the input computed that long before (the first input until then).
+    plant : FlatModel or flatnr.plants.Plant, optional
+        What the controller drives: a FlatModel with the model's states and inputs (e.g.
+        ``flatnr.bicycle.model.with_parameters(l=2.4)``; compiled), or a Plant with any
+        f(t, x, u) and maps (a Python loop, slow but the same scheme).
     **initial : float
         Initial values by the name of a component of z without "_" and with suffix 0
         (``px0, py0, theta0, v0, delta0, a0``); defaults: the reference's start for the
         flat output and the paper's setting (θ0 = π/2, v0 = 1, δ0 = 0, a0 = 0).
+
+    Without any of the real conditions the run is the paper's loop (§V); with them,
+    :mod:`flatnr.plants`'s, in the compiled core (:func:`flatnr.kernels.real`), by
+    forward Euler only.
 
     Returns
     -------
@@ -419,10 +492,23 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
     if method not in METHODS:
         raise ParameterError("method", f"unknown method {method!r}; use one of "
                                        f"{', '.join(METHODS)}")
+    conditions = plants.conditions(model, dt, limits=limits, windup=windup, noise=noise,
+                                   seed=seed, delay=delay, plant=plant)
+    if np.ndim(conditions.seed):
+        raise ParameterError("seed", "must be one whole number for one run")
+    if conditions.active and method != "euler":
+        raise ParameterError("method", "real conditions run by forward Euler only; use "
+                                       "method='euler'")
     z0 = _initial_state(model, reference, initial)
     steps = _steps(t_final, dt, len(z0))
-    run = _euler if method == "euler" else _accurate
-    z, crossings = run(model, controller, reference, z0, alpha, T, dt, steps)
+    extra = {}
+    if conditions.active:
+        z, crossings, extra = _real(model, controller, reference, z0, alpha, T, dt, steps,
+                                    conditions)
+        crossings = tuple(int(n) * dt for n in crossings)
+    else:
+        run = _euler if method == "euler" else _accurate
+        z, crossings = run(model, controller, reference, z0, alpha, T, dt, steps)
     return Simulation(model=model, reference=reference, controller=controller, method=method,
                       alpha=alpha, T=T, dt=dt, t=np.arange(steps + 1) * dt, z=z,
-                      singular_crossings=crossings)
+                      singular_crossings=crossings, **extra)
