@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
+from . import kernels, plants
 from .errors import ParameterError, require_number
 from .model import FlatModel, initial_keyword
 from .references import Reference
@@ -32,6 +32,10 @@ class BatchSummary:
         Whether it stopped on the singular set.
     failure_time : numpy.ndarray
         When it stopped [s] (NaN otherwise).
+    saturated : dict of str to numpy.ndarray, or None
+        Under real conditions, the time [s] each run spent saturated per limited name.
+    seeds : numpy.ndarray or None
+        The noise seed of each run.
     """
 
     model: FlatModel
@@ -49,6 +53,8 @@ class BatchSummary:
     diverged: np.ndarray
     singular: np.ndarray
     failure_time: np.ndarray
+    saturated: dict = None
+    seeds: np.ndarray = None
 
 
 _BLOCK_BYTES = 64e6
@@ -56,7 +62,8 @@ _BLOCK_BYTES = 64e6
 
 
 def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, controller="flat",
-                   after=20.0, **initial):
+                   after=20.0, limits=None, windup="none", noise=None, seed=None, delay=0.0,
+                   plant=None, **initial):
     """Many Euler runs of one closed loop, compiled and in parallel over the runs (§V).
 
     Parameters
@@ -67,6 +74,11 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         Speedups and horizons [s].
     after : float
         Start of the window of the maximum error [s].
+    limits, windup, noise, delay, plant
+        Real conditions, as in :func:`flatnr.simulate` (a plant must be a FlatModel).
+    seed : int or array_like of int, shape (runs,), optional
+        One seed per run, or one seed from which the runs' are drawn
+        (``numpy.random.SeedSequence(seed).generate_state(runs)``).
     **initial : float or array_like, shape (runs,)
         Initial values by keyword, as in :func:`flatnr.simulate`.
 
@@ -118,7 +130,24 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
     t = np.arange(steps + 1) * dt
     r = kernels.reference_grid(reference, t)
     start = int(np.searchsorted(t, after))
-    kernel = kernels.kernel(model, controller)
+    conditions = plants.conditions(model, dt, limits=limits, windup=windup, noise=noise,
+                                   seed=seed, delay=delay, plant=plant)
+    if isinstance(conditions.plant, plants.Plant):
+        raise ParameterError("plant", "simulate_batch runs compiled plants only (a FlatModel); "
+                                      "use flatnr.simulate for a flatnr.plants.Plant")
+    seeds = None
+    if conditions.active:
+        if np.ndim(conditions.seed):
+            seeds = np.array([plants.check_seed(value) for value in
+                              np.broadcast_to(conditions.seed, runs)], dtype=np.int64)
+        else:
+            source = np.random.SeedSequence(conditions.seed)
+            seeds = source.generate_state(runs).astype(np.int64)
+        target = conditions.plant or model
+        kernel = kernels.real(model, controller, target)
+        counts = np.zeros((runs, len(conditions.low)), dtype=np.int64)
+    else:
+        kernel = kernels.kernel(model, controller)
     status, index = np.zeros(runs, dtype=np.int64), np.zeros(runs, dtype=np.int64)
     final, worst, last = np.empty(runs), np.empty(runs), np.empty((runs, len(chain.z)))
     horizons, block = np.unique(T, return_inverse=True)
@@ -130,9 +159,20 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         outputs = (np.empty(len(members), dtype=np.int64), np.empty(len(members), dtype=np.int64),
                    np.empty(len(members)), np.empty(len(members)),
                    np.empty((len(members), len(chain.z))))
-        kernel.batch(z0[members], blocks.reshape(len(chosen), steps + 1, chain.m),
-                     block[members] - first, alpha[members], T[members], dt, r, start,
-                     SINGULAR_TOLERANCE, model.numeric.parameter_array, *outputs)
+        grids = blocks.reshape(len(chosen), steps + 1, chain.m)
+        if seeds is None:
+            kernel.batch(z0[members], grids, block[members] - first, alpha[members],
+                         T[members], dt, r, start, SINGULAR_TOLERANCE,
+                         model.numeric.parameter_array, *outputs)
+        else:
+            saturation = np.zeros((len(members), len(conditions.low)), dtype=np.int64)
+            kernel.batch_real(z0[members], grids, block[members] - first, alpha[members],
+                              T[members], dt, r, start, SINGULAR_TOLERANCE,
+                              model.numeric.parameter_array, target.numeric.parameter_array,
+                              conditions.low, conditions.high, conditions.windup,
+                              conditions.sigma, seeds[members], conditions.delay, *outputs,
+                              saturation)
+            counts[members] = saturation
         for array, output in zip((status, index, final, worst, last), outputs, strict=True):
             array[members] = output
     diverged = status != 0
@@ -143,4 +183,6 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         after=after, alpha=alpha, T=T, z0=z0,
         z_names=tuple(initial_keyword(c)[:-1] for c in chain.z),
         final_error=final, max_error=worst, diverged=diverged, singular=status == _SINGULAR,
-        failure_time=np.where(diverged, index * dt, np.nan))
+        failure_time=np.where(diverged, index * dt, np.nan),
+        saturated=None if seeds is None else plants.saturated_seconds(conditions, counts, dt),
+        seeds=seeds)

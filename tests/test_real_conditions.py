@@ -157,3 +157,20 @@ def test_bad_conditions_name_the_parameter(options, parameter):
     with pytest.raises(flatnr.ParameterError) as caught:
         flatnr.simulate("bicycle", "sine", ALPHA, T, t_final=0.01, **options)
     assert caught.value.parameter == parameter
+
+
+def test_batch_passes_the_conditions_through():
+    """Each batch run is the single run with its seed: errors and saturated times."""
+    options = {"limits": {"a": (-1.0, 1.0)}, "noise": {"px": 0.01, "py": 0.01}}
+    summary = flatnr.simulate_batch("bicycle", "sine", alpha=[30.0, 20.0], T=T, t_final=3.0,
+                                    after=1.0, seed=11, **options)
+    for i, alpha in enumerate((30.0, 20.0)):
+        single = flatnr.simulate("bicycle", "sine", alpha, T, t_final=3.0,
+                                 seed=int(summary.seeds[i]), **options)
+        np.testing.assert_allclose(summary.final_error[i], single.error[-1], rtol=1e-12)
+        np.testing.assert_allclose(summary.max_error[i], single.error[single.t >= 1.0].max(),
+                                   rtol=1e-12)
+        assert summary.saturated["a"][i] == pytest.approx(single.saturated["a"])
+    again = flatnr.simulate_batch("bicycle", "sine", alpha=[30.0, 20.0], T=T, t_final=3.0,
+                                  after=1.0, seed=11, **options)
+    np.testing.assert_array_equal(again.final_error, summary.final_error)
