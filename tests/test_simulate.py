@@ -62,11 +62,12 @@ def test_euler_is_the_plain_update():
     model, reference = flatnr.bicycle.model, flatnr.spiral()
     alpha, T, dt = 30.0, 0.8, 1e-3
     result = flatnr.simulate(model, reference, alpha, T, dt=dt, t_final=0.005)
-    field = model.numeric.closed_loop("flat")
+    field = model.numeric.parts("flat")["field"]
+    wheelbase = model.numeric.parameter_array
     z = (-12.0, -13.0, math.pi / 2, 1.0, 0.0, 0.0)
     for n in range(6):
         assert tuple(result.z[n]) == z
-        derivative = field(*z, *reference.position(n * dt + T), alpha, T)
+        derivative = field(*z, *reference.position(n * dt + T), alpha, T, *wheelbase)
         z = tuple(value + dt * rate for value, rate in zip(z, derivative, strict=True))
 
 
