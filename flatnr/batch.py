@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
+from . import kernels, plants
 from .errors import ParameterError, require_number
 from .model import FlatModel, initial_keyword
 from .montecarlo import chunk_size, run_chunks
@@ -33,6 +33,10 @@ class BatchSummary:
         Whether it stopped on the singular set.
     failure_time : numpy.ndarray
         When it stopped [s] (NaN otherwise).
+    saturated : dict of str to numpy.ndarray, or None
+        Under real conditions, the time [s] each run spent saturated per limited name.
+    seeds : numpy.ndarray or None
+        The noise seed of each run.
     """
 
     model: FlatModel
@@ -50,18 +54,22 @@ class BatchSummary:
     diverged: np.ndarray
     singular: np.ndarray
     failure_time: np.ndarray
+    saturated: dict = None
+    seeds: np.ndarray = None
 
 
 _BLOCK_BYTES = 64e6
 """Memory for the tabulated r(t_n + T) of one block of horizons."""
 
 
-def _chunk(model, reference, chunk, dt, t_final, controller, after):
-    """The per-run results of :func:`simulate_batch` for one chunk ``(alpha, T, initial)``."""
-    alpha, T, initial = chunk
+def _chunk(model, reference, chunk, dt, t_final, controller, after, options):
+    """The per-run results of :func:`simulate_batch` for one chunk ``(alpha, T, seeds,
+    initial)``, and the saturated times last."""
+    alpha, T, seeds, initial = chunk
     summary = simulate_batch(model, reference, alpha=alpha, T=T, dt=dt, t_final=t_final,
-                             controller=controller, after=after, **initial)
-    return tuple(getattr(summary, name) for name in _RESULTS)
+                             controller=controller, after=after, seed=seeds, **options,
+                             **initial)
+    return tuple(getattr(summary, name) for name in _RESULTS) + (summary.saturated,)
 
 
 _RESULTS = ("final_error", "max_error", "diverged", "singular", "failure_time")
@@ -69,7 +77,8 @@ _RESULTS = ("final_error", "max_error", "diverged", "singular", "failure_time")
 
 
 def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, controller="flat",
-                   after=20.0, executor=None, chunk=None, **initial):
+                   after=20.0, limits=None, windup="none", noise=None, seed=None, delay=0.0,
+                   plant=None, executor=None, chunk=None, **initial):
     """Many Euler runs of one closed loop, compiled and in parallel over the runs (§V).
 
     Parameters
@@ -80,6 +89,11 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         Speedups and horizons [s].
     after : float
         Start of the window of the maximum error [s].
+    limits, windup, noise, delay, plant
+        Real conditions, as in :func:`flatnr.simulate` (a plant must be a FlatModel).
+    seed : int or array_like of int, shape (runs,), optional
+        One seed per run, or one seed from which the runs' are drawn
+        (``numpy.random.SeedSequence(seed).generate_state(runs)``).
     executor : concurrent.futures.Executor, optional
         None runs here; otherwise chunks of runs go through ``executor.map``
         (:func:`flatnr.montecarlo.run_chunks`), with the same results.
@@ -134,24 +148,47 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
             starts[run] = _initial_state(model, reference, dict(zip(arrays, run, strict=True)))
         z0[i] = starts[run]
     steps = _steps(t_final, dt, model.chain.m)
+    t = np.arange(steps + 1) * dt
+    r = kernels.reference_grid(reference, t)
+    start = int(np.searchsorted(t, after))
+    conditions = plants.conditions(model, dt, limits=limits, windup=windup, noise=noise,
+                                   seed=seed, delay=delay, plant=plant)
+    if isinstance(conditions.plant, plants.Plant):
+        raise ParameterError("plant", "simulate_batch runs compiled plants only (a FlatModel); "
+                                      "use flatnr.simulate for a flatnr.plants.Plant")
+    seeds = None
+    if conditions.active:
+        if np.ndim(conditions.seed):
+            seeds = np.array([plants.check_seed(value) for value in
+                              np.broadcast_to(conditions.seed, runs)], dtype=np.int64)
+        else:
+            source = np.random.SeedSequence(conditions.seed)
+            seeds = source.generate_state(runs).astype(np.int64)
     if executor is not None:
         size = chunk_size(runs, chunk)
         pieces = [slice(first, first + size) for first in range(0, runs, size)]
+        options = dict(limits=limits, windup=windup, noise=noise, delay=delay, plant=plant)
         results = run_chunks(executor, _chunk, model, reference,
-                             [(alpha[piece], T[piece], {name: value[piece] for name, value
-                                                        in arrays.items()}) for piece in pieces],
-                             dt, t_final, controller, after)
-        final, worst, diverged, singular, failure = (np.concatenate(column)
-                                                     for column in zip(*results, strict=True))
+                             [(alpha[piece], T[piece], None if seeds is None else seeds[piece],
+                               {name: value[piece] for name, value in arrays.items()})
+                              for piece in pieces],
+                             dt, t_final, controller, after, options)
+        final, worst, diverged, singular, failure = (
+            np.concatenate(column) for column in zip(*(r[:-1] for r in results), strict=True))
+        saturated = None if seeds is None else {
+            name: np.concatenate([r[-1][name] for r in results]) for name in results[0][-1]}
         return BatchSummary(
             model=model, reference=reference, controller=controller, dt=dt, t_final=t_final,
             after=after, alpha=alpha, T=T, z0=z0,
             z_names=tuple(initial_keyword(c)[:-1] for c in chain.z), final_error=final,
-            max_error=worst, diverged=diverged, singular=singular, failure_time=failure)
-    t = np.arange(steps + 1) * dt
-    r = kernels.reference_grid(reference, t)
-    start = int(np.searchsorted(t, after))
-    kernel = kernels.kernel(model, controller)
+            max_error=worst, diverged=diverged, singular=singular, failure_time=failure,
+            saturated=saturated, seeds=seeds)
+    if conditions.active:
+        target = conditions.plant or model
+        kernel = kernels.real(model, controller, target)
+        counts = np.zeros((runs, len(conditions.low)), dtype=np.int64)
+    else:
+        kernel = kernels.kernel(model, controller)
     status, index = np.zeros(runs, dtype=np.int64), np.zeros(runs, dtype=np.int64)
     final, worst, last = np.empty(runs), np.empty(runs), np.empty((runs, len(chain.z)))
     horizons, block = np.unique(T, return_inverse=True)
@@ -163,9 +200,20 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         outputs = (np.empty(len(members), dtype=np.int64), np.empty(len(members), dtype=np.int64),
                    np.empty(len(members)), np.empty(len(members)),
                    np.empty((len(members), len(chain.z))))
-        kernel.batch(z0[members], blocks.reshape(len(chosen), steps + 1, chain.m),
-                     block[members] - first, alpha[members], T[members], dt, r, start,
-                     SINGULAR_TOLERANCE, *outputs)
+        grids = blocks.reshape(len(chosen), steps + 1, chain.m)
+        if seeds is None:
+            kernel.batch(z0[members], grids, block[members] - first, alpha[members],
+                         T[members], dt, r, start, SINGULAR_TOLERANCE,
+                         model.numeric.parameter_array, *outputs)
+        else:
+            saturation = np.zeros((len(members), len(conditions.low)), dtype=np.int64)
+            kernel.batch_real(z0[members], grids, block[members] - first, alpha[members],
+                              T[members], dt, r, start, SINGULAR_TOLERANCE,
+                              model.numeric.parameter_array, target.numeric.parameter_array,
+                              conditions.low, conditions.high, conditions.windup,
+                              conditions.sigma, seeds[members], conditions.delay, *outputs,
+                              saturation)
+            counts[members] = saturation
         for array, output in zip((status, index, final, worst, last), outputs, strict=True):
             array[members] = output
     diverged = status != 0
@@ -176,4 +224,6 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         after=after, alpha=alpha, T=T, z0=z0,
         z_names=tuple(initial_keyword(c)[:-1] for c in chain.z),
         final_error=final, max_error=worst, diverged=diverged, singular=status == _SINGULAR,
-        failure_time=np.where(diverged, index * dt, np.nan))
+        failure_time=np.where(diverged, index * dt, np.nan),
+        saturated=None if seeds is None else plants.saturated_seconds(conditions, counts, dt),
+        seeds=seeds)

@@ -257,8 +257,10 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         t_final / 5 (20 s of the paper's 100 s).
     executor : concurrent.futures.Executor, optional
         None runs serially here; otherwise the runs are sent in chunks through
-        ``executor.map`` (``ProcessPoolExecutor(2)``; on a cluster dask.distributed,
-        ``distributed.Client(...).get_executor()``, whose workers need ``FLATNR_CACHE``).
+        ``executor.map``: a ``ProcessPoolExecutor(2, mp_context=
+        multiprocessing.get_context("forkserver"))`` (not a plain fork: numba's OpenMP
+        threads make forking unsafe), or on a cluster dask.distributed,
+        ``distributed.Client(...).get_executor()``, whose workers need ``FLATNR_CACHE``.
     chunk : int, optional
         Runs per chunk (default: the runs in about :data:`CHUNKS` chunks).
     **options

@@ -142,4 +142,4 @@ def test_alpha_T_threshold_decides(quadrotor):
     batch = flatnr.simulate_batch(quadrotor, reference, alpha=[2.7, 3.3], T=1.0, dt=1e-3,
                                   t_final=60.0, after=40.0, **HOVER)
     below, above = batch.max_error
-    assert below > 10.0 and above < 0.2   # the circle's steady NR lag is about 0.1 m
+    assert below > 10.0 and above < 0.05

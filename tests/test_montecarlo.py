@@ -2,6 +2,7 @@
 table (and simulate_batch's summary) on a process pool and a dask cluster."""
 
 import math
+import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
 import distributed
@@ -30,7 +31,9 @@ def late_errors(simulation, after):
 
 @pytest.fixture(scope="module")
 def pool():
-    with ProcessPoolExecutor(2) as executor:
+    """Two worker processes started by a fork server: a plain fork of a process whose numba
+    batch kernel already ran OpenMP threads is refused by GNU OpenMP."""
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("forkserver")) as executor:
         yield executor
 
 
