@@ -2,7 +2,10 @@
 
 ``simulate`` runs one closed loop of §V (the paper's α, T, Euler step, horizon and
 starts by default) and prints a summary, optionally writes the samples as CSV and
-the trajectory as a figure; ``figures`` regenerates every paper figure; ``bench``
+the trajectory as a figure. Its model may also be a researcher's own
+:class:`flatnr.FlatModel`, ``FILE.py:NAME`` or ``package.module:NAME``
+(:func:`load_model`), and its reference comma-separated expressions in ``t``
+(:func:`parse_reference`); ``figures`` regenerates every paper figure; ``bench``
 runs :func:`flatnr.bench.run` and writes its table; ``cache`` shows or clears
 :mod:`flatnr.cache`.
 
@@ -21,33 +24,63 @@ at hand does: numpy and the standard library format one float at a time, two to 
 times slower for the 1.1 million cells of a §V run. Each cell is the correctly rounded
 17-significant-digit decimal of the sample without trailing zeros (``1.5e+00``,
 ``-3.0000000000000001e-03``), so that reading it back gives the same float.
+
+An expression reference is read by sympy's ``parse_expr`` only after a whitelist of
+Python's own syntax tree has passed it (:func:`parse_reference`): numbers, ``t``, ``pi``,
+``E``, arithmetic and calls of :data:`FUNCTIONS`, nothing else, as ``parse_expr`` alone
+evaluates any Python. The whitelist is written here by hand: sympy's parser has none.
 """
 
 import argparse
+import ast
 import dataclasses
 import functools
+import importlib
+import importlib.util
 import inspect
 import json
+import math
 import os
 import re
+import shlex
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import sympy as sp
+from sympy.parsing.sympy_parser import auto_number, parse_expr
 
 from .controllers import CONTROLLERS
 from .errors import ParameterError, TrajectoryError, require_count
-from .model import initial_keyword
+from .model import FlatModel, initial_keyword
 from .paper import MODELS, setting
-from .references import REFERENCES
+from .references import REFERENCES, Reference
 from .simulation import METHODS, simulate
+from .symbols import t
 
 AFTER = 20.0
 """Start of the window of the maximum error (s): §V's transients are over by then."""
 REFERENCE_COLUMNS = ("rx", "ry")
-"""CSV names of the components of the (planar) reference r(t)."""
+"""CSV names of the components of a planar reference r(t) (r1, r2, … otherwise)."""
+FUNCTIONS = {name: getattr(sp, name) for name in (
+    "sin", "cos", "tan", "cot", "sec", "csc", "asin", "acos", "atan", "atan2", "sinh", "cosh",
+    "tanh", "asinh", "acosh", "atanh", "exp", "log", "sqrt", "Abs")}
+"""The functions an expression reference may call (sympy's, by their sympy names)."""
+CONSTANTS = {"pi": sp.pi, "E": sp.E}
+"""The named constants an expression reference may use, besides numbers and ``t``."""
+_FLOATS = {name: getattr(math, name, None) for name in FUNCTIONS} | {
+    "cot": lambda x: 1 / math.tan(x), "sec": lambda x: 1 / math.cos(x),
+    "csc": lambda x: 1 / math.sin(x), "Abs": abs, "pi": math.pi, "E": math.e}
+"""The float counterparts of FUNCTIONS and CONSTANTS, for the size check of constants."""
+MAX_POWER = 1000
+"""The largest magnitude of a constant exponent in an expression reference (sympy would
+otherwise expand an exact power such as (2*t)**(10**9) digit by digit)."""
+MAX_CONSTANT = 1e300
+"""The largest magnitude of a constant part of an expression reference."""
+MAX_REFERENCE_LENGTH = 10_000
+"""The longest expression reference, in characters."""
 INITIAL = tuple(dict.fromkeys(initial_keyword(c) for model in MODELS.values()
                               for c in model.chain.z))
 """The initial-value keywords of :func:`flatnr.simulate` over all models (px0 … a0)."""
@@ -85,18 +118,20 @@ class _Parser(argparse.ArgumentParser):
         raise CommandLineError(message)
 
 
-def _argument(parameter):
-    """The command-line name of a parameter of the library: ``t_final`` → ``--t-final``."""
+def _argument(parameter, options=None):
+    """The command-line name of a parameter of the library: ``t_final`` → ``--t-final``,
+    or the one ``options`` gives (``{"px0": "--initial px0"}``)."""
     names = [name.strip() for name in str(parameter).split(",")]
-    return "/".join(name if name in POSITIONALS else "--" + name.replace("_", "-")
+    return "/".join((options or {}).get(name) or
+                    (name if name in POSITIONALS else "--" + name.replace("_", "-"))
                     for name in names)
 
 
-def _parameter_message(error):
+def _parameter_message(error, options=None):
     """A ParameterError as ``argument --name: what is wrong``."""
     text = str(error)
     prefix = f"{error.parameter}: "
-    return f"argument {_argument(error.parameter)}: " + text.removeprefix(prefix)
+    return f"argument {_argument(error.parameter, options)}: " + text.removeprefix(prefix)
 
 
 def _paper(attribute):
@@ -145,8 +180,13 @@ def _initial_table():
     rows = [f"  {name:<{width}}  " + " ".join(f"--{key}" for key in _initial_keys(model))
             for name, model in MODELS.items()]
     return "\n".join(["initial values per model (any other is refused):", *rows, "",
-                      "example (out/ must exist): python -m flatnr simulate bicycle sine "
-                      "--csv out/run.csv --plot out/run.png"])
+                      "examples (out/ must exist):",
+                      "  python -m flatnr simulate bicycle sine --csv out/run.csv "
+                      "--plot out/run.png",
+                      "  python -m flatnr simulate mymodel.py:model \"20*cos(t/4), "
+                      "20*sin(t/4)\" --alpha 10 --T 0.5 \\",
+                      "      --initial px0=20 --initial py0=0 --initial vx0=0 "
+                      "--initial vy0=5"])
 
 
 def _every(text):
@@ -160,6 +200,232 @@ def _every(text):
     return every
 
 
+def _model_choices():
+    return ", ".join(map(repr, MODELS)) + ", FILE.py:NAME or package.module:NAME"
+
+
+def _import_file(text, source):
+    """The module of the Python file ``source``, imported under a name of its own; its
+    folder is on sys.path only while it runs (for its own imports), no bytecode is written."""
+    path = Path(source)
+    if not path.is_file():
+        raise CommandLineError(f"argument model: no Python file {source!r} (from {text!r}); "
+                               f"give FILE.py:NAME with the path of an existing file")
+    name = "flatnr_model_" + re.sub(r"\W", "_", path.stem)
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None:
+        raise CommandLineError(f"argument model: cannot import {source!r}; give the path of "
+                               f"a Python file ending in .py")
+    module = importlib.util.module_from_spec(spec)
+    folder = str(path.resolve().parent)
+    sys.path.insert(0, folder)
+    sys.modules[name] = module
+    bytecode, sys.dont_write_bytecode = sys.dont_write_bytecode, True
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    finally:
+        sys.dont_write_bytecode = bytecode
+        sys.path.remove(folder)
+    return module
+
+
+def _import_module(text, source):
+    """The module ``source`` (dotted, importable from sys.path)."""
+    if not all(part.isidentifier() for part in source.split(".")):
+        raise CommandLineError(f"argument model: {text!r} is not FILE.py:NAME nor "
+                               f"package.module:NAME; use one of {_model_choices()}")
+    try:
+        return importlib.import_module(source)
+    except ModuleNotFoundError as error:
+        if error.name is None or not (source == error.name
+                                      or source.startswith(error.name + ".")):
+            raise
+        raise CommandLineError(f"argument model: no module named {error.name!r} (from "
+                               f"{text!r}); put its folder on PYTHONPATH, or give "
+                               f"FILE.py:NAME") from None
+
+
+def load_model(text):
+    """The model of the command line's MODEL: a paper model by name, or the
+    :class:`flatnr.FlatModel` named NAME in ``FILE.py:NAME`` (a path; the file is
+    imported as a module of its own, see :func:`_import_file`) or in
+    ``package.module:NAME`` (imported from sys.path).
+
+    Raises
+    ------
+    CommandLineError
+        Naming ``model``: an unknown name, a missing file or module, an import that
+        failed, no NAME in the module, or a NAME that is not a FlatModel.
+    """
+    if text in MODELS:
+        return MODELS[text]
+    source, colon, name = text.rpartition(":")
+    if not (colon and source and name):
+        raise CommandLineError(f"argument model: unknown model {text!r}; use one of "
+                               f"{_model_choices()}")
+    try:
+        module = (_import_file(text, source) if source.endswith(".py") or "/" in source
+                  else _import_module(text, source))
+    except CommandLineError:
+        raise
+    except (Exception, SystemExit) as error:
+        raise CommandLineError(f"argument model: importing {source!r} failed "
+                               f"({type(error).__name__}: {error}); fix the module") from None
+    if not hasattr(module, name):
+        found = sorted(key for key, value in vars(module).items()
+                       if isinstance(value, FlatModel))
+        raise CommandLineError(f"argument model: {source!r} has no {name!r}; "
+                               + (f"its FlatModels: {', '.join(found)}" if found else
+                                  "it defines no flatnr.FlatModel"))
+    model = getattr(module, name)
+    if not isinstance(model, FlatModel):
+        raise CommandLineError(f"argument model: {name!r} in {source!r} is a "
+                               f"{type(model).__name__}, not a flatnr.FlatModel; name the "
+                               f"model declared with flatnr.FlatModel(...)")
+    return model
+
+
+def _refuse(message):
+    raise CommandLineError(f"argument reference: {message}")
+
+
+def _constant(node):
+    """The float value of the syntax tree ``node`` when it has no ``t``, else None (also
+    when floats cannot tell: a domain error); CommandLineError for a number too large."""
+    try:
+        if isinstance(node, ast.Constant):
+            value = float(node.value)
+        elif isinstance(node, ast.Name):
+            return _FLOATS[node.id] if node.id in CONSTANTS else None
+        elif isinstance(node, ast.UnaryOp):
+            value = _constant(node.operand)
+            return None if value is None else -value if isinstance(node.op, ast.USub) else value
+        elif isinstance(node, ast.BinOp):
+            left, right = _constant(node.left), _constant(node.right)
+            if isinstance(node.op, ast.Pow) and right is not None and abs(right) > MAX_POWER:
+                _refuse(f"the exponent {ast.unparse(node.right)} is too large (at most "
+                        f"{MAX_POWER} in magnitude)")
+            if left is None or right is None:
+                return None
+            operation = {ast.Add: float.__add__, ast.Sub: float.__sub__,
+                         ast.Mult: float.__mul__, ast.Div: float.__truediv__,
+                         ast.Pow: math.pow}[type(node.op)]
+            value = operation(left, right)
+        else:
+            arguments = [_constant(argument) for argument in node.args]
+            if any(argument is None for argument in arguments):
+                return None
+            value = _FLOATS[node.func.id](*arguments)
+    except OverflowError:
+        value = math.inf
+    except (ValueError, ZeroDivisionError, TypeError):
+        return None
+    if not abs(value) <= MAX_CONSTANT:
+        _refuse(f"the number {ast.unparse(node)} is too large (at most {MAX_CONSTANT:g} "
+                f"in magnitude)")
+    return value
+
+
+def _check_syntax(node):
+    """Refuse any syntax but numbers, t, pi, E, + - * / ** and calls of FUNCTIONS."""
+    if isinstance(node, ast.Constant):
+        if isinstance(node.value, bool) or not isinstance(node.value, int | float):
+            _refuse(f"{ast.unparse(node)} is not a real number; use numbers, t, pi, E and "
+                    f"the functions {', '.join(FUNCTIONS)}")
+    elif isinstance(node, ast.Name):
+        if node.id in FUNCTIONS:
+            _refuse(f"{node.id} is a function; call it, {node.id}(...)")
+        if node.id != "t" and node.id not in CONSTANTS:
+            _refuse(f"unknown name {node.id!r}; the expressions may use only t, pi, E and "
+                    f"the functions {', '.join(FUNCTIONS)}")
+    elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.UAdd | ast.USub):
+        _check_syntax(node.operand)
+    elif isinstance(node, ast.BinOp) and isinstance(node.op, ast.BitXor):
+        _refuse("^ is not a power here; write ** (t**2)")
+    elif isinstance(node, ast.BinOp) and isinstance(
+            node.op, ast.Add | ast.Sub | ast.Mult | ast.Div | ast.Pow):
+        _check_syntax(node.left)
+        _check_syntax(node.right)
+    elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+          and node.func.id in FUNCTIONS and not node.keywords
+          and not any(isinstance(argument, ast.Starred) for argument in node.args)):
+        for argument in node.args:
+            _check_syntax(argument)
+    else:
+        _refuse(f"{ast.unparse(node)[:40]!r} is not allowed; use numbers, t, pi, E, "
+                f"+ - * / ** and the functions {', '.join(FUNCTIONS)}")
+
+
+def parse_reference(text):
+    """The reference of the command line's REFERENCE: a paper reference by name, or
+    comma-separated expressions in ``t`` as a :class:`flatnr.Reference`
+    (:meth:`~flatnr.Reference.from_expressions`, no start), named by the text.
+
+    The text is Python syntax restricted to numbers, ``t``, ``pi``, ``E``, ``+ - * /
+    **`` and calls of :data:`FUNCTIONS` (checked on its syntax tree), with constants
+    of at most :data:`MAX_CONSTANT` and constant exponents of at most :data:`MAX_POWER`
+    in magnitude; only then is it read by ``parse_expr`` with a namespace of just these
+    names and no builtins.
+
+    Raises
+    ------
+    CommandLineError
+        Naming ``reference``, for anything else.
+    """
+    if text in REFERENCES:
+        return text
+    if not text.strip():
+        _refuse(f"give {' or '.join(REFERENCES)} or expressions in t, e.g. "
+                f"\"20*cos(t/4), 20*sin(t/4)\", not an empty text")
+    if text.strip().isidentifier() and text.strip() not in {"t", *CONSTANTS}:
+        _refuse(f"unknown reference {text!r}; use one of {', '.join(map(repr, REFERENCES))} "
+                f"or comma-separated expressions in t, e.g. \"20*cos(t/4), 20*sin(t/4)\"")
+    if len(text) > MAX_REFERENCE_LENGTH:
+        _refuse(f"{len(text)} characters is too long (at most {MAX_REFERENCE_LENGTH})")
+    try:
+        tree = ast.parse(text.strip(), mode="eval").body
+        parts = tree.elts if isinstance(tree, ast.Tuple) else [tree]
+        for part in parts:
+            _check_syntax(part)
+            _constant(part)
+        expressions = parse_expr(text.strip(), local_dict={"t": t},
+                                 global_dict={"__builtins__": {}, "Integer": sp.Integer,
+                                              "Float": sp.Float} | FUNCTIONS | CONSTANTS,
+                                 transformations=(auto_number,))
+    except SyntaxError as error:
+        _refuse(f"{text!r} is not an expression ({error.msg}); give {' or '.join(REFERENCES)} "
+                f"or comma-separated expressions in t, e.g. \"20*cos(t/4), 20*sin(t/4)\"")
+    except (RecursionError, MemoryError):
+        _refuse("the expressions are nested too deeply; simplify them")
+    except (TypeError, ValueError, ArithmeticError) as error:
+        _refuse(f"{text!r} cannot be read ({type(error).__name__}: {error}); check the "
+                f"functions' arguments")
+    expressions = list(expressions) if isinstance(expressions, tuple) else [expressions]
+    for expression in expressions:
+        if expression.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
+            _refuse(f"{expression} is not finite; check the expressions")
+    try:
+        return Reference.from_expressions(expressions, name=text.strip())
+    except ParameterError as error:
+        _refuse(str(error).removeprefix(f"{error.parameter}: "))
+
+
+def _initial_item(text):
+    """``--initial NAME=VALUE``: ``(NAME, VALUE)`` with VALUE a float."""
+    name, equals, value = text.partition("=")
+    name = name.strip()
+    try:
+        number = float(value)
+    except ValueError:
+        number = None
+    if not (equals and name and number is not None):
+        raise argparse.ArgumentTypeError(f"give NAME=VALUE, e.g. theta0=1.57, got {text!r}")
+    return name, number
+
+
 def _parser():
     parser = _Parser(
         prog="flatnr", description="Newton-Raphson tracking control of differentially flat "
@@ -171,12 +437,24 @@ def _parser():
                               epilog=_initial_table(),
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     run.set_defaults(run=_simulate)
-    run.add_argument("model", choices=MODELS, help="the vehicle")
-    run.add_argument("reference", choices=REFERENCES, help="the reference r(t)")
+    run.add_argument("model",
+                     help=f"the model: {' or '.join(MODELS)} (the paper's vehicles), "
+                          f"FILE.py:NAME (the flatnr.FlatModel called NAME in the Python "
+                          f"file FILE.py) or package.module:NAME (the same in a module "
+                          f"importable from PYTHONPATH)")
+    run.add_argument("reference",
+                     help=f"the reference r(t): {' or '.join(REFERENCES)} (§V, with the "
+                          f"paper's starts), or comma-separated expressions in t, one per "
+                          f"component of the flat output, e.g. \"20*cos(t/4), "
+                          f"20*sin(t/4)\": numbers, t, pi, E, + - * / ** and "
+                          f"{', '.join(FUNCTIONS)}; such a reference has no start, give the "
+                          f"flat output's initial values")
     run.add_argument("--alpha", type=float,
-                     help=f"speedup (default: the paper's, {_paper('alpha')})")
+                     help=f"speedup (default: the paper's, {_paper('alpha')}; required for "
+                          f"any other model)")
     run.add_argument("--T", type=float,
-                     help=f"prediction horizon in s (default: the paper's, {_paper('T')})")
+                     help=f"prediction horizon in s (default: the paper's, {_paper('T')}; "
+                          f"required for any other model)")
     run.add_argument("--dt", type=float, default=_DEFAULTS["dt"].default,
                      help="Euler step in s (default %(default)s)")
     run.add_argument("--t-final", type=float, default=_DEFAULTS["t_final"].default,
@@ -188,6 +466,10 @@ def _parser():
                      help="integration scheme (default %(default)s)")
     for key in INITIAL:
         run.add_argument(f"--{key}", type=float, metavar="X", help=_initial_help(key))
+    run.add_argument("--initial", type=_initial_item, action="append", default=[],
+                     metavar="NAME=VALUE",
+                     help="an initial value of any model by its keyword of flatnr.simulate "
+                          "(a component of z without \"_\", then 0: theta0=1.57); repeatable")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.add_argument("--csv", metavar="FILE", help="write one row per step (no default)")
     run.add_argument("--every", type=_every, metavar="N",
@@ -248,7 +530,10 @@ def _text(document):
     p = document["parameters"]
     late = document["max_error_after_20s"]
     return "\n".join([
-        f"{document['model']} tracking the {document['reference']}: alpha = {p['alpha']:g}, "
+        f"{document['model']} tracking "
+        + (f"the {document['reference']}" if document["reference"] in REFERENCES else
+           f"r(t) = ({document['reference']})")
+        + f": alpha = {p['alpha']:g}, "
         f"T = {p['T']:g}, dt = {p['dt']:g}, t_final = {p['t_final']:g} s, "
         f"{p['controller']} controller, {p['method']}",
         "start: " + ", ".join(f"{name} = {value:g}" for name, value in p["initial_state"].items()),
@@ -260,11 +545,19 @@ def _text(document):
 
 def columns(result):
     """The CSV columns of a simulation, ``{name: samples}``: t, the states, the inputs
-    that are not states (an input of z, e.g. the unicycle's v, appears once), r, error."""
+    that are not states (an input of z, e.g. the unicycle's v, appears once), r (rx, ry
+    when planar, else r1, r2, …), error; a name already taken gets the prefix ``input_``,
+    ``reference_`` or ``tracking_``."""
     table = {"t": result.t} | dict(zip(result.z_names, result.z.T, strict=True))
-    table |= {name: values for name, values in zip(result.input_names, result.inputs.T,
-                                                   strict=True) if name not in table}
-    return table | dict(zip(REFERENCE_COLUMNS, result.r.T, strict=True)) | {"error": result.error}
+    inputs = [(name, values) for name, values in zip(result.input_names, result.inputs.T,
+                                                      strict=True) if name not in table]
+    m = result.r.shape[1]
+    names = REFERENCE_COLUMNS if m == 2 else tuple(f"r{i}" for i in range(1, m + 1))
+    for role, items in (("input", inputs), ("reference", zip(names, result.r.T, strict=True)),
+                        ("tracking", [("error", result.error)])):
+        for name, values in items:
+            table[f"{role}_{name}" if name in table else name] = values
+    return table
 
 
 def _words(texts):
@@ -351,7 +644,7 @@ def drawn_samples(result):
     keep = np.zeros(len(result.t), dtype=bool)
     keep[[0, -1]] = True
     keep[whole_seconds(result.t)] = True
-    paths = [np.column_stack([result.state("px"), result.state("py")]), result.r]
+    paths = [flat_output_path(result), result.r]
     with np.errstate(all="ignore"):
         span = float(np.ptp(np.concatenate(paths), axis=0).max())
         for path in paths:
@@ -360,6 +653,15 @@ def drawn_samples(result):
             cell = np.floor(length / step)
             keep[1:] |= cell[1:] != cell[:-1]
     return np.flatnonzero(keep)
+
+
+def flat_output_path(result):
+    """The flat output y(t) of ``result``, shape (N, m): its columns of z, or of Ψ(z)
+    when the flat output is not a component of z."""
+    chain = result.model.chain
+    if all(c in chain.z for c in result.model.flat_output):
+        return result.z[:, [chain.z.index(c) for c in result.model.flat_output]]
+    return result.w[:, :chain.m]
 
 
 def _drawn(result):
@@ -400,16 +702,40 @@ def _plot_format(name):
     return suffix
 
 
+def _check_plot(model):
+    """CommandLineError unless the figure can draw ``model``'s flat output (planar)."""
+    m = len(model.flat_output)
+    if m != 2:
+        raise CommandLineError(f"argument --plot: the figure draws a planar path; the "
+                               f"{model.name}'s flat output has {m} component"
+                               f"{'s' * (m != 1)}; leave out --plot (--csv has every sample)")
+
+
 def _plot(result, stream, format):
-    """Draw the trajectory (:func:`flatnr.plotting.plot_trajectory`) into ``stream``."""
+    """Draw the trajectory into ``stream``: a vehicle's with its heading
+    (:func:`flatnr.plotting.plot_trajectory`), any other model's flat output path."""
     plt = _pyplot()
     from . import plotting
 
     fig, ax = plotting.figure(figsize=(6.0, 5.5))
+    title = (f"{result.model.name}, {result.reference.name}: α = {result.alpha:g}, "
+             f"T = {result.T:g} s")
+    drawn = _drawn(result)
     try:
-        plotting.plot_trajectory(ax, _drawn(result), vehicle=result.model.name,
-                                 title=f"{result.model.name}, {result.reference.name}: "
-                                       f"α = {result.alpha:g}, T = {result.T:g} s")
+        if {"px", "py", "theta"} <= set(result.z_names):
+            plotting.plot_trajectory(ax, drawn, vehicle=result.model.name, title=title)
+        else:
+            path = flat_output_path(drawn)
+            names = ", ".join(f"${sp.latex(c)}$" for c in result.model.flat_output)
+            plotting.plot_reference(ax, drawn.r[:, 0], drawn.r[:, 1], label="reference $r(t)$")
+            plotting.plot_system(ax, path[:, 0], path[:, 1],
+                                 label=f"{result.model.name} ({names})")
+            ax.plot(path[0, 0], path[0, 1], "o", color=plotting.START, ms=6, zorder=5,
+                    label="start")
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_xlabel(f"${sp.latex(result.model.flat_output[0])}$")
+            ax.set_ylabel(f"${sp.latex(result.model.flat_output[1])}$")
+            ax.set_title(title)
         ax.legend(loc="best", fontsize=8.5)
         fig.savefig(stream, format=format)
     finally:
@@ -508,53 +834,104 @@ def _first_non_finite(table):
     return None
 
 
-def _run_text(arguments, alpha, T, initial):
+def _run_text(arguments, alpha, T, initial, options):
     """The run as options, for the messages of a failed run."""
-    options = {"--alpha": alpha, "--T": T, "--dt": arguments.dt, "--t-final": arguments.t_final}
-    text = " ".join(f"{option} {value!r}" for option, value in options.items())
-    text += "".join(f" --{key} {value!r}" for key, value in initial.items())
-    return (f"simulate {arguments.model} {arguments.reference} {text} --controller "
-            f"{arguments.controller} --method {arguments.method}")
+    numbers = {"--alpha": alpha, "--T": T, "--dt": arguments.dt, "--t-final": arguments.t_final}
+    text = " ".join(f"{option} {value!r}" for option, value in numbers.items())
+    text += "".join(f" --{key} {value!r}" if options[key] == f"--{key}" else
+                    f" --initial {key}={value!r}" for key, value in initial.items())
+    return (f"simulate {shlex.quote(arguments.model)} {shlex.quote(arguments.reference)} "
+            f"{text} --controller {arguments.controller} --method {arguments.method}")
+
+
+def _initial_values(arguments):
+    """The initial values given, ``{keyword: value}``, and the option that gave each,
+    ``{keyword: "--px0" or "--initial px0"}``; CommandLineError for one given twice."""
+    initial = {key: getattr(arguments, key) for key in INITIAL
+               if getattr(arguments, key) is not None}
+    options = {key: f"--{key}" for key in initial}
+    for key, value in arguments.initial:
+        if options.get(key) == f"--{key}":
+            raise CommandLineError(f"argument --initial: {key} is given as --{key} as well; "
+                                   f"give it once")
+        initial[key], options[key] = value, f"--initial {key}"
+    return initial, options
+
+
+def _initial_options(model):
+    """The option of each initial value of ``model``: ``--px0`` where there is one,
+    else ``--initial x10``; none when its chain cannot be derived."""
+    try:
+        keys = _initial_keys(model)
+    except Exception:
+        return {}
+    return {key: f"--{key}" if key in INITIAL else f"--initial {key}" for key in keys}
+
+
+def _numbers(model, arguments):
+    """α and T: the options, else the paper's; CommandLineError naming the one missing
+    for a model the paper has no setting for."""
+    paper = setting(model)
+    for option, value in (("--alpha", arguments.alpha), ("--T", arguments.T)):
+        if value is None and paper is None:
+            raise CommandLineError(f"argument {option}: required for the {model.name}, as "
+                                   f"the paper has no setting for it; give {option} X")
+    return (paper.alpha if arguments.alpha is None else arguments.alpha,
+            paper.T if arguments.T is None else arguments.T)
+
+
+def _reference(model, arguments):
+    """The checked reference of the run: a name, or a Reference with one expression per
+    component of the model's flat output (CommandLineError otherwise)."""
+    reference = parse_reference(arguments.reference)
+    m = len(model.flat_output)
+    if isinstance(reference, Reference) and reference.m != m:
+        raise CommandLineError(f"argument reference: {reference.m} expression"
+                               f"{'s' * (reference.m != 1)} for the {model.name}'s flat output "
+                               f"of {m} components ({', '.join(map(str, model.flat_output))}); "
+                               f"give {m}, separated by commas")
+    return reference
 
 
 def _simulate(arguments):
     paths = _outputs(arguments)
-    model = MODELS[arguments.model]
-    initial = {key: getattr(arguments, key) for key in INITIAL
-               if getattr(arguments, key) is not None}
-    alpha = setting(model).alpha if arguments.alpha is None else arguments.alpha
-    T = setting(model).T if arguments.T is None else arguments.T
+    model = load_model(arguments.model)
+    reference = _reference(model, arguments)
+    initial, options = _initial_values(arguments)
+    alpha, T = _numbers(model, arguments)
+    if "--plot" in paths:
+        _check_plot(model)
+    run = _run_text(arguments, alpha, T, initial, options)
     start = time.perf_counter()
     try:
         with np.errstate(all="ignore"):
-            result = simulate(model, arguments.reference, alpha, T, dt=arguments.dt,
+            result = simulate(model, reference, alpha, T, dt=arguments.dt,
                               t_final=arguments.t_final, controller=arguments.controller,
                               method=arguments.method, **initial)
     except ParameterError as error:
-        raise CommandLineError(_parameter_message(error)) from None
-    except TrajectoryError as error:
-        raise CommandLineError(f"{error}; the run: {_run_text(arguments, alpha, T, initial)}"
+        raise CommandLineError(_parameter_message(error, _initial_options(model) | options)
                                ) from None
+    except TrajectoryError as error:
+        raise CommandLineError(f"{error}; the run: {run}") from None
     except MemoryError:
         raise CommandLineError(f"argument --t-final/--dt: the run needs more memory than there "
                                f"is for t_final / dt = {arguments.t_final / arguments.dt:.3g} "
                                f"steps; shorten --t-final or enlarge --dt") from None
-    except (ValueError, ArithmeticError) as error:
+    except Exception as error:
         raise CommandLineError(f"the run failed ({type(error).__name__}: {error}); the run: "
-                               f"{_run_text(arguments, alpha, T, initial)}") from None
+                               f"{run}") from None
     wall_time = time.perf_counter() - start
     try:
         with np.errstate(all="ignore"):
             table = columns(result)
     except TrajectoryError as error:
-        raise CommandLineError(f"{error}; the run: {_run_text(arguments, alpha, T, initial)}"
-                               ) from None
+        raise CommandLineError(f"{error}; the run: {run}") from None
     bad = _first_non_finite(table)
     if bad is not None:
         name, index = bad
         raise CommandLineError(f"the run's {name} is {table[name][index]} at t = "
                                f"{result.t[index]:.6g} s, not a finite number (the numbers "
-                               f"overflowed); the run: {_run_text(arguments, alpha, T, initial)}")
+                               f"overflowed); the run: {run}")
     document = summary(result, arguments.t_final, wall_time)
     writers = {}
     if "--csv" in paths:
