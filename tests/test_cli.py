@@ -656,3 +656,288 @@ def test_bench_refuses_record_with_output(capsys, monkeypatch, tmp_path):
     status, out, err = run(capsys, "bench", "--record", "--output", str(tmp_path / "x.json"))
     assert_one_line_error(status, out, err, "--output", "--record")
     assert files_in(tmp_path) == []
+
+
+POINT_MASS = '''"""A planar point mass (a double integrator per axis), declared with its Φ."""
+import sympy as sp
+
+import flatnr
+from flatnr.symbols import flat_output_derivatives
+
+p_x, p_y, v_x, v_y, a_x, a_y = sp.symbols("p_x p_y v_x v_y a_x a_y", real=True)
+(y_1, y_2), (dy_1, dy_2), (ddy_1, ddy_2) = flat_output_derivatives(2, 2)
+model = flatnr.FlatModel(
+    "point mass", states=(p_x, p_y, v_x, v_y), inputs=(a_x, a_y),
+    dynamics=(v_x, v_y, a_x, a_y), flat_output=(p_x, p_y),
+    parametrisation={p_x: y_1, p_y: y_2, v_x: dy_1, v_y: dy_2, a_x: ddy_1, a_y: ddy_2})
+not_a_model = 42
+'''
+"""A model file as a researcher writes it (the ``point_mass`` fixture's declaration)."""
+LINE = '''"""A double integrator on a line: a flat output of one component."""
+import sympy as sp
+
+import flatnr
+from flatnr.symbols import flat_output_derivatives
+
+q, w, u_q = sp.symbols("q w u_q", real=True)
+((y_1,), (dy_1,), (ddy_1,)) = flat_output_derivatives(1, 2)
+model = flatnr.FlatModel("line", states=(q, w), inputs=(u_q,), dynamics=(w, u_q),
+                         flat_output=(q,), parametrisation={q: y_1, w: dy_1, u_q: ddy_1})
+'''
+CIRCLE = "20*cos(t/4), 20*sin(t/4)"
+"""An expression reference for the point mass."""
+POINT_MASS_RUN = ["--alpha", "10", "--T", "0.5", "--initial", "px0=20", "--initial", "py0=-1.5",
+                  "--initial", "vx0=0", "--initial", "vy0=5", "--t-final", SHORT]
+"""The options of a point-mass run: α, T and every initial value."""
+
+
+def circle():
+    """CIRCLE built with sympy directly (the oracle of the parsed text)."""
+    import sympy as sp
+
+    return flatnr.Reference.from_expressions([20 * sp.cos(flatnr.t / 4),
+                                              20 * sp.sin(flatnr.t / 4)])
+
+
+def test_model_file_end_to_end(capsys, tmp_path, point_mass):
+    """``simulate FILE.py:NAME "expr, expr"`` with --initial, --csv and --plot: the CSV's
+    columns and final error are those of flatnr.simulate on the fixture's own declaration
+    and a reference built with sympy (an independent path through the API); the file's
+    folder is not left on sys.path and no bytecode is written beside it."""
+    (tmp_path / "mass.py").write_text(POINT_MASS)
+    csv, png = tmp_path / "run.csv", tmp_path / "run.png"
+    before = list(sys.path)
+    status, out, err = run(capsys, "simulate", f"{tmp_path / 'mass.py'}:model", CIRCLE,
+                           *POINT_MASS_RUN, "--csv", str(csv), "--plot", str(png), "--json")
+    assert (status, err) == (0, "")
+    assert sys.path == before and files_in(tmp_path) == ["mass.py", "run.csv", "run.png"]
+    expected = flatnr.simulate(point_mass, circle(), 10.0, 0.5, t_final=float(SHORT), px0=20.0,
+                               py0=-1.5, vx0=0.0, vy0=5.0)
+    lines = csv.read_text().splitlines()
+    assert lines[0] == "t,px,py,vx,vy,a_x,a_y,rx,ry,error"
+    assert len(lines) == len(expected.t) + 1
+    assert float(lines[-1].split(",")[-1]) == expected.error[-1]
+    assert [float(cell) for cell in lines[1].split(",")[1:5]] == [20.0, -1.5, 0.0, 5.0]
+    document = json.loads(out)
+    assert (document["model"], document["reference"]) == ("point mass", CIRCLE)
+    assert document["final_error"] == expected.error[-1]
+    assert png.read_bytes().startswith(b"\x89PNG") and png.stat().st_size > 1000
+
+
+def test_module_form_in_a_subprocess(tmp_path, point_mass):
+    """``simulate package.module:NAME`` with the package's folder on PYTHONPATH, in a new
+    process: the final error of flatnr.simulate in this one."""
+    package = tmp_path / "lab"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "models.py").write_text(POINT_MASS)
+    environment = os.environ | {"PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+    done = subprocess.run([sys.executable, "-m", "flatnr", "simulate", "lab.models:model",
+                           CIRCLE, *POINT_MASS_RUN, "--json"], cwd=tmp_path, env=environment,
+                          capture_output=True, text=True, timeout=300)
+    assert (done.returncode, done.stderr) == (0, "")
+    expected = flatnr.simulate(point_mass, circle(), 10.0, 0.5, t_final=float(SHORT), px0=20.0,
+                               py0=-1.5, vx0=0.0, vy0=5.0)
+    assert json.loads(done.stdout)["final_error"] == expected.error[-1]
+    missing = subprocess.run([sys.executable, "-m", "flatnr", "simulate", "lab.nothing:model",
+                              CIRCLE], cwd=tmp_path, env=environment, capture_output=True,
+                             text=True, timeout=300)
+    assert (missing.returncode, missing.stdout) == (2, "")
+    assert missing.stderr.startswith("flatnr: error: argument model: no module named "
+                                     "'lab.nothing'") and missing.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize("model, names", [
+    ("missing.py:model", ["argument model", "no Python file", "missing.py"]),
+    ("mass.py:nothing", ["argument model", "no 'nothing'", "its FlatModels: model"]),
+    ("mass.py:not_a_model", ["argument model", "is a int", "not a flatnr.FlatModel"]),
+    ("mass.py:sp", ["argument model", "is a module"]),
+    ("broken.py:model", ["argument model", "importing", "SyntaxError", "fix the module"]),
+    ("raising.py:model", ["argument model", "importing", "ZeroDivisionError"]),
+    ("exiting.py:model", ["argument model", "importing", "SystemExit"]),
+    ("no_such_module_here:model", ["argument model", "no module named", "PYTHONPATH"]),
+    ("json:loads", ["argument model", "is a function", "not a flatnr.FlatModel"]),
+    ("a b:c", ["argument model", "not FILE.py:NAME"]),
+    ("mass.py", ["argument model", "unknown model", "FILE.py:NAME"]),
+    ("mass.py:", ["argument model", "unknown model"]),
+    ("", ["argument model", "unknown model"]),
+])
+def test_model_errors_are_one_line(capsys, tmp_path, monkeypatch, no_simulation, model, names):
+    """A model that cannot be had: one line naming ``model`` and what to give instead;
+    nothing is written, sys.path and sys.modules keep no trace of a failed file."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mass.py").write_text(POINT_MASS)
+    (tmp_path / "broken.py").write_text("model = (\n")
+    (tmp_path / "raising.py").write_text("model = 1 / 0\n")
+    (tmp_path / "exiting.py").write_text("raise SystemExit(3)\n")
+    before, modules = files_in(tmp_path), set(sys.modules)
+    paths = list(sys.path)
+    status, out, err = run(capsys, "simulate", model, CIRCLE, "--csv", str(tmp_path / "r.csv"))
+    assert_one_line_error(status, out, err, *names)
+    assert files_in(tmp_path) == before and sys.path == paths
+    assert not any(name.startswith("flatnr_model_") for name in set(sys.modules) - modules
+                   if name.endswith(("broken", "raising", "exiting")))
+
+
+@pytest.mark.parametrize("text", [
+    "__import__('os').system('touch X')", "().__class__", "open('f')", "open('f', 'w'), t",
+    "t.__class__", "sin.__globals__", "(lambda: 1)(), t", "lambda t: t", "'t', t", "b'x'",
+    "x, t", "Symbol('X'), t", "Integer(2)*t, t", "__builtins__", "globals(), t",
+    "exec('open(1)'), t", "eval('t'), t", "[t, t]", "{t}", "t if t else t, t", "sin(t, x=1), t",
+    "sin(*[t]), t", "1j*t, t", "True, t", "None", "t[0], t", "t % 2, t", "t // 2, t", "t @ t",
+    "-t < t, t", "(t := 1), t", "sin, t", "t^2, t", "f'{t}', t", "..., t", "((t, t), t)",
+    "t; import os", "import os", "t\n, t", "", "  ", "circle", "(2*t)**(10**9), t",
+    "9**9**9, t", "1e400*t, t", "10**400, t", "t**(1e3 + 1), t", "exp(10**3)**10, t",
+    "(" * 300 + "t" + ")" * 300 + ", t", "t" + "+t" * 6000, "log(0), t", "1/0, t",
+    "sqrt(-1)*t, t", "t, t, t", "t",
+])
+def test_references_refused_without_evaluation(capsys, tmp_path, monkeypatch, text):
+    """An expression reference that is not numbers, t, pi, E, arithmetic and the elementary
+    functions (or is too large, or not finite, or has the wrong count): one line naming
+    ``reference``; nothing happened (no file appeared in the working directory), and for
+    anything that is not arithmetic on the allowed names sympy's parse_expr was not even
+    called."""
+    monkeypatch.chdir(tmp_path)
+    real = cli.parse_expr
+    parsed = []
+
+    def parse_expr(*args, **kwargs):
+        parsed.append(args[0])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cli, "parse_expr", parse_expr)
+    monkeypatch.setattr(cli, "simulate", lambda *a, **k: pytest.fail("simulated"))
+    assert_one_line_error(*run(capsys, "simulate", "unicycle", text), "argument reference")
+    assert files_in(tmp_path) == []
+    allowed = ("log(0), t", "1/0, t", "sqrt(-1)*t, t", "t, t, t", "t")
+    assert (parsed != []) == (text in allowed), parsed
+
+
+@pytest.mark.parametrize("text", [
+    "t/5, 10*sin(2*pi*t/50)", "  t/5 , 10*sin(2*pi*t/50) ", "(t/5, 10*sin(2*pi*t/50))",
+    "0.2*t, 10*sin(pi*t/25)", "t/5, +10*sin(2*pi*t/50)",
+])
+def test_expression_reference_is_the_sine(capsys, text):
+    """The §V sine written out and started at its paper start by --initial (and --py0): the
+    run of the built-in sine, bit for bit when sympy reads the same expressions."""
+    status, out, err = run(capsys, "simulate", "unicycle", text, "--initial", "px0=12",
+                           "--py0", "-4", "--t-final", SHORT, "--json")
+    assert (status, err) == (0, "")
+    expected = flatnr.simulate("unicycle", "sine", 100.0, 0.02, t_final=float(SHORT))
+    if cli.parse_reference(text).expressions == flatnr.sine().expressions:
+        assert json.loads(out)["final_error"] == expected.error[-1]
+    else:
+        assert json.loads(out)["final_error"] == pytest.approx(expected.error[-1], rel=1e-9)
+    assert json.loads(out)["reference"] == text.strip()
+
+
+@pytest.mark.parametrize("text, expressions", [
+    ("20*cos(t/4), 20*sin(t/4)", "20*cos(t/4), 20*sin(t/4)"),
+    ("exp(-t)*atan2(1, t) + Abs(t - 3), log(t + 1, 2) - sqrt(E)", "exp(-t)*atan2(1, t) + "
+     "Abs(t - 3), log(t + 1)/log(2) - sqrt(E)"),
+    ("1e-3*t**2 - 2.5, cot(t + 1) + sec(t) + csc(t + 2) + asinh(t) + tanh(t)",
+     "Float('1e-3')*t**2 - Float('2.5'), cot(t + 1) + sec(t) + csc(t + 2) + asinh(t) + tanh(t)"),
+    ("-(t), 1_000 + 0x10", "-t, 1016"),
+])
+def test_parsed_expressions_equal_sympys(text, expressions):
+    """parse_reference gives the expressions sympy's own sympify reads (the oracle), in the
+    real symbol flatnr.t."""
+    import sympy as sp
+
+    parsed = cli.parse_reference(text)
+    expected = sp.Matrix(sp.sympify(expressions, locals={"t": flatnr.t}))
+    assert (parsed.expressions - expected).applyfunc(sp.simplify) == sp.zeros(2, 1)
+    assert parsed.expressions.free_symbols == {flatnr.t}
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["t"], ["argument reference", "1 expression", "2 components", "give 2"]),
+    ([CIRCLE, "--T", "0.5"], ["argument --alpha", "required", "point mass"]),
+    ([CIRCLE, "--alpha", "10"], ["argument --T", "required", "point mass"]),
+    ([CIRCLE, "--alpha", "10", "--T", "0.5"], ["argument --px0", "has no start"]),
+    ([CIRCLE, "--alpha", "10", "--T", "0.5", "--initial", "px0=1", "--initial", "py0=2"],
+     ["argument --initial vx0", "no default"]),
+    ([CIRCLE, *POINT_MASS_RUN, "--initial", "theta0=1"],
+     ["argument --initial theta0", "not an initial state of the point mass", "vy0"]),
+    ([CIRCLE, *POINT_MASS_RUN, "--theta0", "1"], ["argument --theta0", "not an initial state"]),
+    ([CIRCLE, *POINT_MASS_RUN, "--initial", "vx0=nan"], ["argument --initial vx0", "finite"]),
+    ([CIRCLE, *POINT_MASS_RUN, "--px0", "1"], ["argument --initial", "px0", "once"]),
+    ([CIRCLE, *POINT_MASS_RUN, "--initial", "vx0"], ["argument --initial", "NAME=VALUE"]),
+    ([CIRCLE, *POINT_MASS_RUN, "--initial", "=1"], ["argument --initial", "NAME=VALUE"]),
+    ([CIRCLE, *POINT_MASS_RUN, "--initial", "vx0=fast"], ["argument --initial", "'vx0=fast'"]),
+    ([CIRCLE, *POINT_MASS_RUN, "--controller", "paper"], ["argument --controller"]),
+])
+def test_own_model_errors_are_one_line(capsys, tmp_path, argv, names):
+    """A model file's run with a wrong reference count, without α or T, with a missing,
+    unknown, bad or twice-given initial value: one line naming the option the user gave
+    (``--initial vx0``, or the built-in flag)."""
+    (tmp_path / "mass.py").write_text(POINT_MASS)
+    status, out, err = run(capsys, "simulate", f"{tmp_path / 'mass.py'}:model", *argv)
+    assert_one_line_error(status, out, err, *names)
+
+
+def test_one_component_model(capsys, tmp_path, no_simulation):
+    """A flat output of one component: an error without a start names ``--initial q0`` (no
+    flag of its own); the figure, which draws a planar path, is refused first."""
+    (tmp_path / "line.py").write_text(LINE)
+    model = f"{tmp_path / 'line.py'}:model"
+    status, out, err = run(capsys, "simulate", model, "sin(t)", "--alpha", "10", "--T", "0.5",
+                           "--plot", str(tmp_path / "r.png"))
+    assert_one_line_error(status, out, err, "argument --plot", "1 component")
+    assert files_in(tmp_path) == ["line.py"]
+
+
+def test_one_component_model_runs(capsys, tmp_path):
+    """The line model: --initial q0 is asked for by that name; its CSV has the reference
+    column r1, the run's final error is flatnr.simulate's."""
+    import sympy as sp
+
+    (tmp_path / "line.py").write_text(LINE)
+    model = f"{tmp_path / 'line.py'}:model"
+    options = ["--alpha", "10", "--T", "0.5", "--t-final", SHORT]
+    status, out, err = run(capsys, "simulate", model, "sin(t)", *options)
+    assert_one_line_error(status, out, err, "argument --initial q0", "has no start")
+    csv = tmp_path / "r.csv"
+    status, out, err = run(capsys, "simulate", model, "sin(t)", *options, "--initial", "q0=1",
+                           "--initial", "w0=0", "--csv", str(csv))
+    assert (status, err) == (0, "")
+    q, w, u_q = sp.symbols("q w u_q", real=True)
+    y, dy, ddy = (flatnr.symbols.flat_output_derivative(1, j) for j in range(3))
+    line = flatnr.FlatModel("line", states=(q, w), inputs=(u_q,), dynamics=(w, u_q),
+                            flat_output=(q,), parametrisation={q: y, w: dy, u_q: ddy})
+    expected = flatnr.simulate(line, flatnr.Reference.from_expressions([sp.sin(flatnr.t)]),
+                               10.0, 0.5, t_final=float(SHORT), q0=1.0, w0=0.0)
+    lines = csv.read_text().splitlines()
+    assert lines[0] == "t,q,w,u_q,r1,error"
+    assert float(lines[-1].split(",")[-1]) == expected.error[-1]
+    assert float(lines[-1].split(",")[-2]) == math.sin(float(SHORT))
+
+
+def test_column_names_stay_unique():
+    """A state named like a column of the CSV (error) keeps its name; the later column
+    gets its role as prefix, so no column is lost."""
+    import sympy as sp
+
+    error, w, u = sp.symbols("error w u", real=True)
+    y, dy, ddy = (flatnr.symbols.flat_output_derivative(1, j) for j in range(3))
+    model = flatnr.FlatModel("clash", states=(error, w), inputs=(u,), dynamics=(w, u),
+                             flat_output=(error,), parametrisation={error: y, w: dy, u: ddy})
+    result = flatnr.simulate(model, flatnr.Reference.from_expressions([flatnr.t]), 10.0, 0.5,
+                             t_final=0.01, error0=0.0, w0=1.0)
+    table = cli.columns(result)
+    assert list(table) == ["t", "error", "w", "u", "r1", "tracking_error"]
+    np.testing.assert_array_equal(table["tracking_error"], result.error)
+    np.testing.assert_array_equal(table["error"], result.state("error"))
+
+
+def test_help_explains_model_and_reference(capsys):
+    """simulate --help: the forms of MODEL (name, FILE.py:NAME, package.module:NAME) and of
+    REFERENCE (name, expressions in t and the functions allowed), --initial, and that α
+    and T are required for any other model."""
+    status, out, _ = run(capsys, "simulate", "--help")
+    words = " ".join(out.split())
+    assert status == 0
+    for text in ("FILE.py:NAME", "package.module:NAME", "comma-separated expressions in t",
+                 "--initial NAME=VALUE", "required for any other model",
+                 ", ".join(cli.FUNCTIONS), '"20*cos(t/4), 20*sin(t/4)"'):
+        assert text in words, text
