@@ -14,6 +14,12 @@ contract of :mod:`flatnr.cli`:
 * on 0: nothing on stderr, a summary on stdout without "nan" or "inf", and the output
   files given (the last of a repeated option) written, nothing else.
 
+The same contract holds for a researcher's own model (``FILE.py:NAME`` in the example's
+directory, good and bad, or ``package.module:NAME``), an expression reference and
+``--initial NAME=VALUE`` (:func:`own_model_lists`); the parser of expression references
+alone is fuzzed against sympy's own reading of the same text
+(:func:`test_expression_references_read_as_sympy_does`).
+
 The runs are kept cheap: short horizons, and an argument list whose run would take
 between 10^5 and 10^11 steps (too long to run here, too small to fail at once for
 lack of memory) or an accurate (DOP853) run of more than 100 steps is not run
@@ -31,6 +37,7 @@ import tempfile
 import warnings
 from pathlib import Path
 
+import sympy as sp
 from hypothesis import (
     HealthCheck,
     assume,
@@ -93,6 +100,65 @@ PATHS = st.sampled_from([
 of the run, so that a relative path lands there)."""
 
 
+MODEL_FILES = {
+    "mass.py": """import sympy as sp
+import flatnr
+from flatnr.symbols import flat_output_derivatives
+p_x, p_y, v_x, v_y, a_x, a_y = sp.symbols("p_x p_y v_x v_y a_x a_y", real=True)
+(y_1, y_2), (dy_1, dy_2), (ddy_1, ddy_2) = flat_output_derivatives(2, 2)
+model = flatnr.FlatModel(
+    "point mass", states=(p_x, p_y, v_x, v_y), inputs=(a_x, a_y),
+    dynamics=(v_x, v_y, a_x, a_y), flat_output=(p_x, p_y),
+    parametrisation={p_x: y_1, p_y: y_2, v_x: dy_1, v_y: dy_2, a_x: ddy_1, a_y: ddy_2})
+number = 1
+""",
+    "broken.py": "model = (\n",
+    "raising.py": "import no_such_module_anywhere\n",
+}
+"""Model files written into every example's directory (before its snapshot)."""
+MODEL_TEXTS = st.sampled_from([
+    "@/mass.py:model", "@/mass.py:number", "@/mass.py:none", "@/missing.py:model",
+    "@/broken.py:model", "@/raising.py:model", "@/mass.py", "json:loads", "no_module_x:model",
+    "unicycle", "bicycle", ":", "@/sub:model", "@/fifo:model",
+])
+"""MODEL in every form, good and bad."""
+REFERENCE_TEXTS = st.one_of(
+    st.sampled_from(["20*cos(t/4), 20*sin(t/4)", "t/5, 10*sin(2*pi*t/50)", "t, 1", "t",
+                     "sine", "spiral", "t, t, t", "__import__('os').system('touch @/X'), t",
+                     "open('@/X', 'w'), t", "().__class__, t", "log(0), t", "sqrt(-1), t",
+                     "t^2, t", "9**9**9, t", "exp(t)**1001, t", "t, x", ""]),
+    GARBAGE)
+"""REFERENCE: the paper's names, a few expressions (so that few kernels are generated),
+malicious and garbage texts."""
+INITIAL_ITEM = st.tuples(st.sampled_from(["px0", "py0", "vx0", "vy0", "theta0", "v0", "a0",
+                                           "x0", ""]), numbers(-30.0, 30.0)).map("=".join)
+INITIAL_ITEMS = st.one_of(INITIAL_ITEM, INITIAL_ITEM, INITIAL_ITEM, GARBAGE)
+"""``--initial`` values: a keyword of some model (or none), then a number or anything."""
+
+
+@st.composite
+def own_model_lists(draw):
+    """``simulate MODEL REFERENCE`` with any model, an expression reference often,
+    --initial items and α, T or not, on a 10 ms run."""
+    if draw(st.booleans()):
+        argv = ["simulate", "@/mass.py:model", draw(st.sampled_from(
+            ["20*cos(t/4), 20*sin(t/4)", "t/5, 10*sin(2*pi*t/50)", "t, 1"])), "--t-final",
+            "0.01", "--alpha", repr(draw(st.floats(1.0, 50.0))), "--T",
+            repr(draw(st.floats(0.05, 1.0)))]
+        for key in ("px0", "py0", "vx0", "vy0"):
+            argv += ["--initial", f"{key}={draw(st.floats(-30.0, 30.0))!r}"]
+    else:
+        argv = ["simulate", draw(MODEL_TEXTS), draw(REFERENCE_TEXTS), "--t-final", "0.01"]
+        for option, low, high in (("--alpha", 1.0, 50.0), ("--T", 0.05, 1.0)):
+            if draw(st.integers(0, 4)):
+                argv += [option, draw(numbers(low, high))]
+    for _ in range(draw(st.integers(0, 2))):
+        argv += ["--initial", draw(INITIAL_ITEMS)]
+    if draw(st.integers(0, 3)) == 0:
+        argv += draw(option_items())
+    return argv
+
+
 def values(option):
     """The values of ``option`` (an option string of ``simulate``)."""
     action = OPTIONS[option]
@@ -100,6 +166,8 @@ def values(option):
         return PATHS
     if action.choices:
         return st.one_of(st.sampled_from(list(action.choices)), GARBAGE)
+    if option == "--initial":
+        return INITIAL_ITEMS
     if option == "--every":
         return st.one_of(st.integers(-2, 3000).map(str), NUMBER_TEXT)
     return {"--alpha": numbers(1.0, 300.0), "--T": numbers(0.01, 1.5),
@@ -170,6 +238,8 @@ def check_contract(argv):
     with tempfile.TemporaryDirectory() as directory:
         (Path(directory) / "sub").mkdir()
         os.mkfifo(Path(directory) / "fifo")
+        for name, text in MODEL_FILES.items():
+            (Path(directory) / name).write_text(text)
         argv = [token.replace(PATH, directory) for token in argv]
         before = snapshot(directory)
         out, err = io.StringIO(), io.StringIO()
@@ -248,6 +318,70 @@ def test_any_float_value(model, reference, option, value):
         given_value = (parameters["initial_state"][option[2:-1]] if option[2:-1]
                        in parameters["initial_state"] else parameters[option[2:]])
         assert given_value == value
+
+
+@FUZZ
+@given(own_model_lists())
+@example(["simulate", "@/mass.py:model", "20*cos(t/4), 20*sin(t/4)", "--t-final", "0.01",
+          "--alpha", "10", "--T", "0.5", "--initial", "px0=20", "--initial", "py0=0",
+          "--initial", "vx0=0", "--initial", "vy0=5", "--csv", "@/run.csv", "--plot",
+          "@/run.png"])
+@example(["simulate", "@/mass.py:model", "__import__('os').system('touch @/X'), t",
+          "--t-final", "0.01", "--alpha", "10", "--T", "0.5"])
+@example(["simulate", "@/broken.py:model", "t, t", "--t-final", "0.01", "--csv", "@/run.csv"])
+@example(["simulate", "unicycle", "t, 1", "--t-final", "0.01", "--initial", "px0=1",
+          "--initial", "py0=1e308"])
+def test_own_models_keep_the_contract(argv):
+    """Any model (file, module, name; good or bad), reference (expressions, names,
+    malicious or garbage text) and --initial items: the contract of the module docstring
+    (which also sees that a malicious reference wrote no file)."""
+    assume(affordable(argv))
+    check_contract(argv)
+
+
+ATOMS = st.sampled_from(["t", "pi", "E", "2", "3", "0.5", "1e-3", "1_0", "x", "sin", "None",
+                         "'t'", "()", "[t]", "t.real", "__import__", "open", "True"])
+"""Leaves of an expression: the allowed names and numbers, and things to be refused."""
+EXPRESSIONS = st.recursive(ATOMS, lambda inner: st.one_of(
+    st.tuples(inner, st.sampled_from(["+", "-", "*", "/", "**", "^", "%", "<", " if t else "]),
+              inner).map(lambda parts: f"({parts[0]}{parts[1]}{parts[2]})"),
+    st.tuples(st.sampled_from([*cli.FUNCTIONS, "open", "eval", "getattr", "Symbol"]),
+              inner).map(lambda parts: f"{parts[0]}({parts[1]})"),
+    inner.map(lambda expression: f"-{expression}")), max_leaves=8)
+"""Expressions over ATOMS, mostly well formed, some with a part to be refused."""
+
+
+def _same(parsed, expected):
+    """Whether two sympy expressions are equal, structurally or at a few times."""
+    if parsed == expected:
+        return True
+    difference = sp.lambdify(flatnr.t, parsed - expected, "mpmath")
+    return all(abs(difference(value)) <= 1e-9 * (1 + abs(sp.lambdify(flatnr.t, expected,
+                                                                     "mpmath")(value)))
+               for value in (0.3, 1.7))
+
+
+@FUZZ
+@given(st.lists(EXPRESSIONS, min_size=1, max_size=3).map(", ".join))
+@example("sin(t), (2**(3**2))")
+@example("((t**3)**(1e-3))")
+def test_expression_references_read_as_sympy_does(text):
+    """parse_reference on any expression text: either a Reference whose expressions are
+    those sympy's sympify reads from the same text (the oracle), in the real flatnr.t,
+    or one CommandLineError line naming ``reference`` (never another exception)."""
+    try:
+        reference = cli.parse_reference(text)
+    except cli.CommandLineError as error:
+        assert str(error).startswith("argument reference: ") and "\n" not in str(error), text
+        event("refused: " + re.sub(r"['\"(].*", "", str(error))[20:50])
+        return
+    expected = sp.sympify(text, locals={"t": flatnr.t})
+    expected = list(expected) if isinstance(expected, tuple) else [expected]
+    assert reference.expressions.free_symbols <= {flatnr.t}, text
+    assert reference.m == len(expected), text
+    for parsed, wanted in zip(reference.expressions, expected, strict=True):
+        assert _same(parsed, wanted), (text, parsed, wanted)
+    event("accepted")
 
 
 def test_huge_but_finite_start():
