@@ -77,8 +77,8 @@ def quasi_polynomial(k, alpha, T, channel="input"):
     """
     k, alpha, T = _arguments(k, alpha, T, channel)
     A, B, C = trivial_system(1, k)
-    loop = LinearNR(A, B, C, alpha, T)
-    K_x, K_u, _ = loop._controller_matrices(modified=False)
+    law = LinearNR(A, B, C, alpha, T).augmented_matrix()[k + 1:]
+    K_x, K_u = law[:, :k + 1], law[:, k + 1:]
     numerator, denominator = scipy.signal.ss2tf(np.asarray(A, dtype=float),
                                                 np.asarray(B, dtype=float), K_x, [[0.0]])
     numerator = np.trim_zeros(numerator[0], "f")
