@@ -41,6 +41,7 @@ import numpy as np
 import sympy as sp
 
 from .errors import ParameterError, require_number
+from .kernels import reference_grid
 from .symbols import T, alpha, chain_derivative, flat_output_derivatives, reference_ahead
 
 DEFAULT_GAIN = 1.0
@@ -352,8 +353,6 @@ def sequence_values(model, barrier, z):
 
 def _at_samples(simulation, expression):
     model = simulation.model
-    from .kernels import reference_grid
-
     r_ahead = reference_grid(simulation.reference, simulation.t + simulation.T).T
     arguments = [*model.chain.z, *reference_ahead(model.chain.m), alpha, T]
     function = model.numeric.expression(expression, arguments)

@@ -164,5 +164,11 @@ def normalised_delay_margin(k, alpha_T, channel="input"):
 
     ``delay_margin(k, alpha, T) == T * normalised_delay_margin(k, alpha * T)`` (see the
     module docstring).
+
+    Raises
+    ------
+    ParameterError
+        As :func:`delay_margin`; ``alpha_T`` when it is not a number > 0.
     """
+    alpha_T = require_number("alpha_T", alpha_T, "the product α T [1] must be positive")
     return delay_margin(k, alpha_T, 1.0, channel)
