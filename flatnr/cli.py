@@ -223,6 +223,12 @@ def _parser():
                                             "clear it.")
     store.set_defaults(run=_cache)
     store.add_argument("--clear", action="store_true", help="remove everything in the cache")
+
+    from . import comparison
+    compared = commands.add_parser("compare", help="NR against the baseline controllers",
+                                   description=comparison.DESCRIPTION)
+    comparison.add_arguments(compared)
+    compared.set_defaults(run=comparison.main)
     return parser
 
 

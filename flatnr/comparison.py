@@ -31,6 +31,10 @@ from . import baselines, tracking_tasks
 from .baselines.loops import LIMIT_NAMES, FlatReference, check_limits, check_period, wrap
 from .errors import ParameterError, require_number
 
+DESCRIPTION = ("Run flat NR, pure pursuit, Stanley, LQR, MPC and NMPC on the same bicycle "
+               "plant over the tracking tasks, without and with actuator limits, and print "
+               "the errors and the compute per control step (flatnr.comparison).")
+"""The ``compare`` command's description."""
 CONTROL_PERIOD = 0.02
 """The control period dt [s] of every controller (zero-order hold)."""
 FINE_STEP = 1e-3
@@ -41,15 +45,16 @@ name."""
 DIVERGED = 1e6
 """A plant state component beyond this (in SI units) ends the run as diverged."""
 GRIDS = {
-    "nr": {"alpha": (2.0, 5.0, 10.0, 30.0), "T": (0.4, 0.8, 1.2)},
-    "pure-pursuit": {"lookahead_minimum": (1.0, 2.0, 4.0), "lookahead_gain": (0.1, 0.3, 0.6)},
-    "stanley": {"cross_track_gain": (0.5, 1.0, 2.0, 4.0), "softening_speed": (0.5, 1.0, 2.0)},
-    "lqr": {"position_weight": (1.0, 10.0, 100.0), "steering_rate_weight": (0.1, 1.0, 10.0)},
+    "nr": {"alpha": (10.0, 30.0, 60.0), "T": (0.2, 0.4, 0.8)},
+    "pure-pursuit": {"lookahead_minimum": (0.5, 1.0, 2.0), "lookahead_gain": (0.1, 0.3, 0.6)},
+    "stanley": {"cross_track_gain": (2.0, 4.0, 8.0), "softening_speed": (0.1, 0.25, 0.5)},
+    "lqr": {"position_weight": (100.0, 1000.0, 10000.0),
+            "steering_rate_weight": (10.0, 100.0, 1000.0)},
 }
 """The tuning sweep of each controller: gain name → values tried (every combination).
-NR's α values bracket the paper's 30 and lie far above ``flatnr.alpha_threshold(1, T)``
-(2.5, 1.25, 0.83 [1/s] for T = 0.4, 0.8, 1.2 s), the α above which the k = 1 chain is
-stable; the speed PI of the lateral laws is not swept."""
+NR's α values bracket the paper's 30 and lie above ``flatnr.alpha_threshold(1, T)``, the α
+above which the k = 1 chain is stable (5, 2.5, 1.25 [1/s] for T = 0.2, 0.4, 0.8 s); the
+speed PI of the lateral laws is not swept."""
 
 
 def _scalar_field(model):
@@ -340,8 +345,9 @@ def tune(name, grid=None, *, tasks=None):
     best : dict
         The gains with the lowest score.
     table : list of (dict, float)
-        Every combination and its score: the mean over the tasks of the RMS position error
-        [m] after the transient, unlimited runs (inf when a run fails).
+        Every combination and its score: the mean over the tasks, each run without and with
+        its limits, of the RMS position error [m] after the transient (inf when a run
+        fails).
     """
     if name not in GRIDS:
         raise ParameterError("name", f"no tuning sweep for {name!r}; use one of "
@@ -352,7 +358,8 @@ def tune(name, grid=None, *, tasks=None):
     table = []
     for values in itertools.product(*(grid[key] for key in keys)):
         gains = dict(zip(keys, values, strict=True))
-        scores = [metrics(run(name, task, gains=gains))["rms_error"] for task in tasks]
+        scores = [metrics(run(name, task, limits=limited, gains=gains))["rms_error"]
+                  for task in tasks for limited in (False, True)]
         table.append((gains, float(np.mean(scores))))
     best = min(table, key=lambda row: row[1])[0]
     return best, table
@@ -451,15 +458,24 @@ def main(arguments):
 
     Raises
     ------
-    ParameterError
-        For an unknown task or controller name.
+    flatnr.cli.CommandLineError
+        For an unknown or unavailable task or controller name (the one error line).
     """
-    from .cli import progress_bar
+    from .cli import CommandLineError, _parameter_message, progress_bar
 
-    tasks = (None if arguments.tasks is None else
-             _names(arguments.tasks, list(tracking_tasks.tasks()), "tasks"))
-    controllers = _names(arguments.controllers, list(baselines.BASELINES), "controllers")
-    rows = compare(tasks, controllers, progress=progress_bar)
+    try:
+        tasks = (None if arguments.tasks is None else
+                 _names(arguments.tasks, list(tracking_tasks.tasks()), "tasks"))
+        controllers = _names(arguments.controllers, list(baselines.BASELINES), "controllers")
+        for name in controllers:
+            try:
+                baselines.get(name)
+            except ParameterError as error:
+                raise ParameterError("controllers", str(error).removeprefix(
+                    f"{error.parameter}: ")) from None
+        rows = compare(tasks, controllers, progress=progress_bar)
+    except ParameterError as error:
+        raise CommandLineError(_parameter_message(error)) from None
     if arguments.json:
         keys = ("task", "controller", "limits", "rms_error", "max_error", "step_us_mean",
                 "step_us_p99")

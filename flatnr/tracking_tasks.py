@@ -213,11 +213,11 @@ def tasks():
 
 @cache
 def tuning_tasks():
-    """The unscored tuning tasks: a circle of 15 m at 6 m/s for 10 s and a lane change of
+    """The unscored tuning tasks: a circle of 15 m at 6 m/s for 6 s and a lane change of
     60 m at 15 m/s in 4 s (wheelbase 2 m), each started 1 m to the left of the reference."""
     ring = circle()
     change = lane_change(wheelbase=2.0, speed=15.0, length=60.0, duration=4.0)
-    return (Task("tuning-circle", bicycle_model, ring, 10.0,
+    return (Task("tuning-circle", bicycle_model, ring, 6.0,
                  offset_start(bicycle_model, ring, 1.0), 2.0, LIMITS),
             Task("tuning-lane-change", bicycle_model, change, 4.0,
                  offset_start(bicycle_model, change, 1.0), 1.0, LIMITS))

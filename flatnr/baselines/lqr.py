@@ -25,8 +25,10 @@ from .loops import (
     wrap,
 )
 
-POSITION_WEIGHT = 10.0
-"""Q entries of p_x and p_y [1/m²], chosen by :func:`flatnr.comparison.tune`."""
+POSITION_WEIGHT = 10000.0
+"""Q entries of p_x and p_y [1/m²], chosen by :func:`flatnr.comparison.tune` (the sweep's
+largest, with :data:`STEERING_RATE_WEIGHT`: along q_p / r_ω = 10 the score levels off, it
+differs by 0.3 % from q_p = 1000, r_ω = 100)."""
 HEADING_WEIGHT = 1.0
 """Q entry of θ [1/rad²]."""
 SPEED_WEIGHT = 1.0
@@ -35,7 +37,7 @@ STEERING_WEIGHT = 0.1
 """Q entry of δ [1/rad²]."""
 ACCELERATION_WEIGHT = 1.0
 """R entry of a [s⁴/m²]."""
-STEERING_RATE_WEIGHT = 1.0
+STEERING_RATE_WEIGHT = 1000.0
 """R entry of ω_δ [s²/rad²], chosen by :func:`flatnr.comparison.tune`."""
 
 

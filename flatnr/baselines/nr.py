@@ -13,8 +13,8 @@ from ..errors import require_number
 from .loops import check_limits, check_model, check_period, clip, clip_inputs
 
 ALPHA = 30.0
-"""α [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning task (the paper's is 30)."""
-HORIZON = 0.8
+"""α [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning tasks (the paper's is 30)."""
+HORIZON = 0.4
 """T [s], chosen by :func:`flatnr.comparison.tune` (the paper's is 0.8)."""
 
 

@@ -24,8 +24,8 @@ from .loops import (
     wheelbase,
 )
 
-LOOKAHEAD_MINIMUM = 2.0
-"""L_0 [m], chosen by :func:`flatnr.comparison.tune` on the tuning task."""
+LOOKAHEAD_MINIMUM = 1.0
+"""L_0 [m], chosen by :func:`flatnr.comparison.tune` on the tuning tasks."""
 LOOKAHEAD_GAIN = 0.3
 """k_v [s] (L_d = L_0 + k_v v), chosen by :func:`flatnr.comparison.tune`."""
 SPEED_PROPORTIONAL = 2.0

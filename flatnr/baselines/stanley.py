@@ -31,10 +31,11 @@ from .loops import (
     wrap,
 )
 
-CROSS_TRACK_GAIN = 1.0
-"""k [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning task."""
-SOFTENING_SPEED = 1.0
-"""v_soft [m/s], keeps the law finite at low speed."""
+CROSS_TRACK_GAIN = 4.0
+"""k [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning tasks."""
+SOFTENING_SPEED = 0.1
+"""v_soft [m/s], keeps the law finite at low speed; chosen by :func:`flatnr.comparison.tune`
+(the sweep's lowest value: its score changes by less than 10 % over 0.1-0.5 m/s)."""
 SPEED_PROPORTIONAL = 2.0
 """k_p of the speed PI [1/s]."""
 SPEED_INTEGRAL = 0.5

@@ -1,0 +1,125 @@
+"""The baseline controllers: each tracks a straight line and a circle on the common plant, never
+exceeds its limits, and uses a reference state from flatness that matches closed forms."""
+
+import math
+
+import control
+import numpy as np
+import pytest
+import sympy as sp
+
+import flatnr
+from flatnr import baselines, comparison, tracking_tasks
+from flatnr.baselines.loops import FlatReference
+from flatnr.baselines.lqr import LQR
+from flatnr.tracking_tasks import Task
+
+CONTROLLERS = ("nr", "pure-pursuit", "stanley", "lqr")
+TIGHT = {"a": (-1.0, 0.5), "omega_delta": (-0.3, 0.3), "delta": (-0.25, 0.25)}
+"""Limits tighter than the tasks' own, so that every controller meets them."""
+
+
+def line_task():
+    """r(t) = (5 t, 0) from 0.5 m to the left, heading 0.2 rad off, for 6 s."""
+    reference = flatnr.Reference.from_expressions([5 * flatnr.t, sp.Integer(0)], name="line")
+    return Task("line", flatnr.bicycle.model, reference, 6.0, (0.0, 0.5, -0.2, 5.0, 0.0), 3.0,
+                tracking_tasks.LIMITS)
+
+
+def circle_task():
+    """A circle of 10 m at 5 m/s from 0.5 m to its left, for 8 s."""
+    reference = tracking_tasks.circle(10.0, 5.0)
+    start = tracking_tasks.offset_start(flatnr.bicycle.model, reference, 0.5)
+    return Task("circle", flatnr.bicycle.model, reference, 8.0, start, 4.0,
+                tracking_tasks.LIMITS)
+
+
+BOUNDS = {"line": (0.05, 0.05), "circle": (0.1, 0.1)}
+"""(final error, RMS error after the transient) [m] every controller must beat: an offset
+of 0.5 m must be mostly removed; a law with its feedback sign flipped leaves metres."""
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+@pytest.mark.parametrize("make", [line_task, circle_task], ids=["line", "circle"])
+def test_tracks_a_line_and_a_circle(name, make):
+    task = make()
+    result = comparison.run(name, task)
+    assert result.failure is None
+    scores = comparison.metrics(result)
+    final = math.hypot(*(task.reference(result.t[-1]) - result.states[-1, :2]))
+    final_bound, rms_bound = BOUNDS[task.name]
+    assert final < final_bound
+    assert scores["rms_error"] < rms_bound
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_commands_and_plant_stay_inside_the_limits(name):
+    task = circle_task()
+    task = Task("offset circle", task.model, task.reference, 4.0,
+                (3.0, -2.0, 1.0, 3.0, 0.0), 0.0, TIGHT)
+    result = comparison.run(name, task, limits=True)
+    assert result.failure is None
+    for column, key in enumerate(("a", "omega_delta")):
+        low, high = TIGHT[key]
+        for values in (result.commands[:-1, column], result.inputs[:, column]):
+            assert np.all((values >= low - 1e-12) & (values <= high + 1e-12))
+    assert np.all(np.abs(result.states[:, 4]) <= 0.25 + 1e-12)
+    scores = comparison.metrics(result)
+    assert scores["exceeded"] == 0
+    assert scores["saturated"] > 0
+
+
+def test_flat_reference_matches_the_circle_closed_forms():
+    radius, speed = 12.0, 4.0
+    model = flatnr.bicycle.model.with_parameters(l=2.5)
+    times = np.linspace(0.0, 9.0, 7)
+    states, inputs = FlatReference(model, tracking_tasks.circle(radius, speed)).at(times)
+    omega = speed / radius
+    np.testing.assert_allclose(states[0], radius * np.sin(omega * times), atol=1e-12)
+    np.testing.assert_allclose(np.unwrap(states[2]), omega * times, atol=1e-12)
+    np.testing.assert_allclose(states[3], speed, rtol=1e-12)
+    np.testing.assert_allclose(states[4], math.atan(2.5 / radius), rtol=1e-12)
+    np.testing.assert_allclose(inputs, 0.0, atol=1e-12)
+
+
+def test_lqr_linearisation_and_gain_against_finite_differences_and_c2d():
+    model = flatnr.bicycle.model
+    reference = tracking_tasks.figure_eight(0.3)
+    controller = LQR(model, reference, dt=0.02)
+    x_r, u_r, A_d, B_d = controller.linearisation(3.0)
+
+    def f(x, u):
+        return np.array([x[3] * math.cos(x[2]), x[3] * math.sin(x[2]),
+                         x[3] / 2.0 * math.tan(x[4]), u[0], u[1]])
+
+    h = 1e-6
+    A = np.column_stack([(f(x_r + h * e, u_r) - f(x_r - h * e, u_r)) / (2 * h)
+                         for e in np.eye(5)])
+    B = np.column_stack([(f(x_r, u_r + h * e) - f(x_r, u_r - h * e)) / (2 * h)
+                         for e in np.eye(2)])
+    discrete = control.c2d(control.ss(A, B, np.eye(5), 0), 0.02, method="zoh")
+    np.testing.assert_allclose(A_d, discrete.A, atol=1e-7)
+    np.testing.assert_allclose(B_d, discrete.B, atol=1e-7)
+    K, _, _ = controller.gain(3.0)
+    expected, _, _ = control.dlqr(discrete.A, discrete.B, controller.Q, controller.R)
+    np.testing.assert_allclose(K, expected, rtol=1e-5, atol=1e-7)
+
+
+def test_registry_knows_every_controller_and_refuses_others():
+    assert {"nr", "pure-pursuit", "stanley", "lqr"} <= set(baselines.available())
+    assert set(baselines.BASELINES) == set(comparison.CONTROLLERS)
+    for name in ("nr", "pure-pursuit", "stanley", "lqr"):
+        assert baselines.get(name).name == name
+    with pytest.raises(flatnr.ParameterError, match="controller"):
+        baselines.get("pid")
+
+
+@pytest.mark.parametrize("limits", [{"speed": (0, 1)}, {"a": (1.0, -1.0)}, {"a": 3.0}, [1]])
+def test_bad_limits_are_refused(limits):
+    with pytest.raises(flatnr.ParameterError, match="limits"):
+        baselines.get("stanley")(flatnr.bicycle.model, tracking_tasks.circle(), limits=limits)
+
+
+def test_a_model_without_the_bicycle_states_is_refused(point_mass):
+    with pytest.raises(flatnr.ParameterError, match="model"):
+        baselines.get("lqr")(point_mass, tracking_tasks.circle())

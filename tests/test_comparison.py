@@ -1,0 +1,162 @@
+"""The comparison: the common plant loop against an independent integrator, the metrics against
+hand computations on a hand-made run, the tuning sweep against the stored gains, the CLI rows."""
+
+import io
+import json
+import math
+from contextlib import redirect_stdout
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+import flatnr
+from flatnr import cli, comparison, tracking_tasks
+from flatnr.baselines import lqr, nr, pure_pursuit, stanley
+from flatnr.tracking_tasks import Task
+
+
+class Constant:
+    """A controller that always asks for the same (a, ω_δ)."""
+
+    name = "constant"
+
+    def __init__(self, command):
+        self.command = np.array(command, dtype=float)
+
+    def reset(self, state, t=0.0):
+        pass
+
+    def step(self, state, t):
+        return self.command
+
+
+def line_task(duration=2.0, transient=0.0, limits=None):
+    reference = flatnr.Reference.from_expressions([flatnr.t, sp.Integer(0)], name="line")
+    return Task("line", flatnr.bicycle.model, reference, duration, (0.0, 0.0, 0.0, 1.0, 0.0),
+                transient, limits or tracking_tasks.LIMITS)
+
+
+def test_plant_field_is_the_numeric_field():
+    model = flatnr.bicycle.model.with_parameters(l=2.9)
+    field = comparison.plant_field(model)
+    rng = np.random.default_rng(1)
+    for z in rng.uniform(-1, 1, size=(5, 8)) + np.array([0, 0, 0, 3, 0, 0, 0, 0]):
+        np.testing.assert_allclose(field(*z), model.numeric.field()(*z), rtol=1e-13)
+
+
+def test_plant_loop_against_an_ode_solver():
+    task = line_task(duration=3.0)
+    result = comparison.run(Constant([0.4, 0.1]), task, fine_step=1e-4)
+    l = 2.0  # noqa: E741 (the wheelbase of flatnr.bicycle.model)
+
+    def bicycle(t, x):
+        return [x[3] * math.cos(x[2]), x[3] * math.sin(x[2]), x[3] / l * math.tan(x[4]), 0.4,
+                0.1]
+
+    exact = solve_ivp(bicycle, (0.0, 3.0), task.initial, t_eval=result.t, rtol=1e-10,
+                      atol=1e-12)
+    np.testing.assert_allclose(result.states, exact.y.T, atol=2e-3)
+
+
+def test_limits_clip_the_plant_inputs_and_delta():
+    limits = {"a": (-1.0, 0.5), "omega_delta": (-0.2, 0.2), "delta": (-0.1, 0.1)}
+    task = line_task(limits=limits)
+    result = comparison.run(Constant([3.0, 1.0]), task, limits=True)
+    np.testing.assert_array_equal(result.inputs, np.tile([0.5, 0.2], (len(result.t), 1)))
+    assert result.states[:, 4].max() == pytest.approx(0.1, abs=1e-15)
+    np.testing.assert_allclose(result.states[:, 3], 1.0 + 0.5 * result.t, rtol=1e-12)
+    scores = comparison.metrics(result)
+    assert scores["violations"] == 1.0
+    assert scores["exceeded"] == 0
+    assert scores["saturated"] == 1.0
+
+
+def test_metrics_against_a_hand_made_run():
+    """r(t) = (t, 0); the run is 2 m off before t = 1 s, then 0.3 m to the side with θ 0.1
+    rad off (written as 2π + 0.1), a = 1 m/s² and ω_δ = -0.5 rad/s applied, and a command
+    outside the limits in one period of every four."""
+    task = line_task(duration=2.0, transient=1.0)
+    t = np.arange(201) * 0.01
+    states = np.column_stack([t, np.where(t < 1.0 - 1e-9, 2.0, 0.3), np.full_like(t, 2 * np.pi
+                              + 0.1), np.ones_like(t), np.zeros_like(t)])
+    inputs = np.tile([1.0, -0.5], (201, 1))
+    commands = inputs.copy()
+    commands[::4, 0] = 10.0
+    result = comparison.Run(task, "hand", None, t, states, commands, inputs,
+                            np.arange(200, dtype=np.int64) * 1000)
+    scores = comparison.metrics(result)
+    assert scores["rms_error"] == pytest.approx(0.3, rel=1e-12)
+    assert scores["max_error"] == pytest.approx(0.3, rel=1e-12)
+    assert scores["rms_heading_error"] == pytest.approx(0.1, rel=1e-9)
+    assert scores["rms_acceleration"] == pytest.approx(1.0)
+    assert scores["rms_steering_rate"] == pytest.approx(0.5)
+    assert scores["violations"] == pytest.approx(50 / 200)
+    assert scores["saturated"] == 0.0 and scores["completed"]
+    mean, p99 = comparison.step_times(result)
+    assert mean == pytest.approx(np.arange(200).mean())
+    assert p99 == pytest.approx(197.01)
+
+
+def test_a_diverging_run_scores_infinite_errors():
+    result = comparison.run(Constant([1e9, 0.0]), line_task())
+    assert result.failure is not None and "diverged" in result.failure
+    assert comparison.metrics(result)["rms_error"] == math.inf
+
+
+STORED = {
+    "nr": {"alpha": nr.ALPHA, "T": nr.HORIZON},
+    "pure-pursuit": {"lookahead_minimum": pure_pursuit.LOOKAHEAD_MINIMUM,
+                     "lookahead_gain": pure_pursuit.LOOKAHEAD_GAIN},
+    "stanley": {"cross_track_gain": stanley.CROSS_TRACK_GAIN,
+                "softening_speed": stanley.SOFTENING_SPEED},
+    "lqr": {"position_weight": lqr.POSITION_WEIGHT,
+            "steering_rate_weight": lqr.STEERING_RATE_WEIGHT},
+}
+
+
+@pytest.mark.parametrize("name", STORED)
+def test_the_stored_gains_are_what_the_sweep_picks(name):
+    """A small sweep: the stored gains and, for the first gain, the neighbours of the full
+    grid; the stored values must be in the grid and win."""
+    grid = comparison.GRIDS[name]
+    first, second = grid
+    values = grid[first]
+    assert STORED[name][first] in values and STORED[name][second] in grid[second]
+    index = values.index(STORED[name][first])
+    small = {first: tuple(values[max(index - 1, 0): index + 2]),
+             second: (STORED[name][second],)}
+    best, table = comparison.tune(name, small)
+    assert best == STORED[name]
+    assert len(table) == len(small[first])
+
+
+def test_compare_json_rows_have_the_fields():
+    parser = __import__("argparse").ArgumentParser()
+    comparison.add_arguments(parser)
+    arguments = parser.parse_args(["--tasks", "lane-change", "--controllers",
+                                   "pure-pursuit,stanley", "--json"])
+    output = io.StringIO()
+    with redirect_stdout(output):
+        assert comparison.main(arguments) == 0
+    rows = json.loads(output.getvalue())
+    assert [(row["controller"], row["limits"]) for row in rows] == [
+        ("pure-pursuit", False), ("pure-pursuit", True), ("stanley", False), ("stanley", True)]
+    for row in rows:
+        assert {"task", "controller", "limits", "rms_error", "max_error", "step_us_mean",
+                "step_us_p99"} <= set(row)
+        assert row["task"] == "lane-change"
+        assert 0 <= row["rms_error"] <= row["max_error"] < 0.5
+        assert 0 < row["step_us_mean"] <= row["step_us_p99"]
+
+
+def test_compare_on_the_command_line_refuses_unknown_names(capsys):
+    assert cli.main(["compare", "--controllers", "pid"]) == 2
+    assert "--controllers" in capsys.readouterr().err
+
+
+def test_core_step_time_of_nr():
+    task = Task("short sine", flatnr.bicycle.model, flatnr.sine(), 0.5,
+                (12.0, -4.0, math.pi / 2, 1.0, 0.0), 0.0, tracking_tasks.LIMITS)
+    assert comparison.core_step_us(task, 30.0, 0.8) > 0
