@@ -22,13 +22,13 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
 
 from . import baselines, tracking_tasks
-from .baselines.loops import LIMIT_NAMES, FlatReference, check_limits, check_period, wrap
+from .baselines.loops import FlatReference, check_limits, check_period, wrap
 from .errors import ParameterError, require_number
 
 DESCRIPTION = ("Run flat NR, pure pursuit, Stanley, LQR, MPC and NMPC on the same bicycle "
@@ -110,7 +110,6 @@ class Run:
     inputs: np.ndarray
     step_ns: np.ndarray
     failure: str = None
-    extra: dict = field(default_factory=dict)
 
 
 def _euler(field_function, state, a, omega, steps, h, delta_limits):
@@ -489,5 +488,5 @@ def main(arguments):
     return 0
 
 
-__all__ = ["CONTROLLERS", "GRIDS", "LIMIT_NAMES", "Run", "add_arguments", "compare",
+__all__ = ["CONTROLLERS", "GRIDS", "Run", "add_arguments", "compare",
            "core_step_us", "main", "metrics", "run", "step_times", "table", "tune"]

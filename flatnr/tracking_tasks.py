@@ -5,7 +5,9 @@ Scored tasks (:data:`TASKS`, by name):
 
 * "sine", "spiral": the paper's references of §V (:func:`flatnr.sine`,
   :func:`flatnr.spiral`) from the paper's starts with θ0 = π/2, v0 = 1 m/s, δ0 = 0, wheelbase
-  2 m; the horizon is shortened from the paper's 100 s to :data:`PAPER_DURATION`.
+  2 m; the horizon is shortened from the paper's 100 s to :data:`PAPER_DURATION`. The
+  sine slows to 0.2 m/s at its crests, where its δ_r reaches 83° (Φ): beyond the 30° of
+  :data:`LIMITS`, so no limited run can follow it there.
 * "lane-change": python-control's kinematic-car example (examples/kincar.py): wheelbase 3 m,
   from (0, -2, 0) to (100, 2, 0) at 10 m/s in 10 s, planned by
   ``control.flatsys.point_to_point`` on a 6-term polynomial basis and read by
@@ -16,7 +18,8 @@ Scored tasks (:data:`TASKS`, by name):
   left of the course.
 * "figure-eight-slow", "figure-eight-fast": the lemniscate of Gerono
   r = (A sin ωt, A sin ωt cos ωt), A = 20 m, ω = 0.2 and 0.35 rad/s (speeds from
-  A ω √(7/16) to A ω √2), one period each, started 1 m to the left of the reference.
+  A ω √(7/16) to A ω √2), one period each, started 1 m to the left of the reference
+  (the fast one's a_r reaches 3.2 m/s², beyond the 3 m/s² of :data:`LIMITS`).
 
 Every task is run without limits and with :data:`LIMITS` (the Stanley course with its
 own steering limit of 30°, which :data:`LIMITS` has too). :data:`TUNING` are the two

@@ -160,3 +160,21 @@ def test_core_step_time_of_nr():
     task = Task("short sine", flatnr.bicycle.model, flatnr.sine(), 0.5,
                 (12.0, -4.0, math.pi / 2, 1.0, 0.0), 0.0, tracking_tasks.LIMITS)
     assert comparison.core_step_us(task, 30.0, 0.8) > 0
+
+
+def test_lane_change_meets_the_plan_end_conditions():
+    reference = tracking_tasks.lane_change()
+    flag = reference.derivatives(np.array([0.0, 10.0]), 2)
+    np.testing.assert_allclose(flag[0].T, [[0.0, -2.0], [100.0, 2.0]], atol=1e-8)
+    np.testing.assert_allclose(flag[1].T, [[10.0, 0.0], [10.0, 0.0]], atol=1e-8)
+    np.testing.assert_allclose(flag[2], 0.0, atol=1e-8)
+
+
+def test_stanley_course_passes_the_way_points_at_30_km_per_hour():
+    course = tracking_tasks.stanley_course()
+    times = np.linspace(0.0, course.length / tracking_tasks.STANLEY_SPEED, 3001)
+    positions = course(times)
+    for point in tracking_tasks.COURSE_POINTS:
+        assert np.min(np.hypot(*(positions - np.array(point)[:, None]))) < 0.05
+    speed = np.hypot(*course.derivatives(times, 1)[1])
+    np.testing.assert_allclose(speed, 30 / 3.6, rtol=1e-3)
