@@ -107,8 +107,9 @@ class FlatReference:
 
     ``at(time)`` returns the state x_r (p_x, p_y, θ, v, δ) and the inputs u_r (a, ω_δ) at
     one time or an array of times: w = (r, ṙ, …, r^(k+1)) gives z_r = Φ(w)
-    (``model.numeric.phi``), r^(k+2) with it gives u̇_d (``chain.u_d_dot_flat``), and
-    ``model.numeric.inputs`` the model inputs from z_r and u̇_d.
+    (``chain.phi``), r^(k+2) with it gives u̇_d (``chain.u_d_dot_flat``), and the inputs
+    recovered from z_r and u̇_d (``chain.recovered``, as ``model.numeric.inputs``); each
+    lambdified once by ``model.numeric.expression``.
     """
 
     def __init__(self, model, reference):
@@ -118,9 +119,12 @@ class FlatReference:
                                               f"(the flat output), got {reference.m}")
         self.model, self.reference, self.chain = model, reference, chain
         self.order = chain.k + 2
-        rates = chain.u_d_dot_flat
+        numeric = model.numeric
+        self._phi = numeric.expression(chain.phi, list(chain.w))
         arguments = [*chain.w, *flat_output_derivatives(chain.m, self.order)[-1]]
-        self._rates = model.numeric.expression(rates, arguments)
+        self._rates = numeric.expression(chain.u_d_dot_flat, arguments)
+        self._inputs = numeric.expression([chain.recovered.get(u, u) for u in model.inputs],
+                                          [*chain.z, *chain.controls])
         self._states = len(model.states)
 
     def at(self, time):
@@ -128,17 +132,22 @@ class FlatReference:
         for N times."""
         flag = self.reference.derivatives(time, self.order)
         flag = flag.reshape((flag.shape[0] * flag.shape[1],) + flag.shape[2:])
-        z = self.model.numeric.phi(flag[: len(self.chain.w)])
+        z = self._phi(*flag[: len(self.chain.w)])
         rates = self._rates(*flag)
-        inputs = self.model.numeric.inputs(z, rates)
-        return z[: self._states], inputs
+        return z[: self._states], self._inputs(*z, *rates)
+
+    def states(self, time):
+        """x_r alone (Φ of w, without the inputs): shape (5,) or (5, N) as :meth:`at`."""
+        flag = self.reference.derivatives(time, self.order - 1)
+        flag = flag.reshape((flag.shape[0] * flag.shape[1],) + flag.shape[2:])
+        return self._phi(*flag)[: self._states]
 
     def window(self, time, behind, ahead, spacing):
         """Times ``time - behind … time + ahead`` [s] every ``spacing`` [s] (not before 0)
         and the reference states there, shape (5, N): the stretch of the path a
         path-following law searches."""
         times = np.arange(max(time - behind, 0.0), time + ahead + spacing / 2, spacing)
-        return times, self.at(times)[0]
+        return times, self.states(times)
 
 
 class SpeedLoop:

@@ -1,10 +1,11 @@
 """Flat NR (§III, eq. closed-loop-controller) as a controller with the baselines' interface.
 
-Each control step evaluates the lambdified law u̇_d = (δ̇, ȧ) of ``model.numeric`` ("flat"
-by default) at z = (x, a), with a this controller's own integral of ȧ (the extended input
-of the dynamic extension, §III), and commands (a, ω_δ = δ̇); a is then advanced by forward
-Euler over the control period. With limits, a and ω_δ are clipped and so is the integral
-of ȧ (it stays inside the a limits).
+Each control step evaluates the law u̇_d = (δ̇, ȧ) of ``model.controllers`` ("flat" by
+default), lambdified once by ``model.numeric.expression`` (the expressions of
+``model.numeric.controls``), at z = (x, a), with a this controller's own integral of ȧ
+(the extended input of the dynamic extension, §III), and commands (a, ω_δ = δ̇); a is
+then advanced by forward Euler over the control period. With limits, a and ω_δ are
+clipped and so is the integral of ȧ (it stays inside the a limits).
 """
 
 import numpy as np
@@ -49,6 +50,8 @@ class NewtonRaphson:
         self.alpha = require_number("alpha", alpha, "the speedup must be positive")
         self.T = require_number("T", T, "the prediction horizon must be positive")
         self.controller = model.controllers.check(controller)
+        self._law = model.numeric.expression(model.controllers[controller],
+                                             model.numeric.loop_arguments)
         self.acceleration = 0.0
 
     def reset(self, state, t=0.0):
@@ -59,8 +62,7 @@ class NewtonRaphson:
         """(a [m/s²], ω_δ [rad/s]) at the plant ``state`` (p_x, p_y, θ, v, δ) and time ``t``."""
         z = np.array([*state, self.acceleration], dtype=float)
         ahead = self.reference.derivatives(t + self.T, 0)[0]
-        delta_rate, acceleration_rate = self.model.numeric.controls(
-            self.controller, z, ahead, self.alpha, self.T)
+        delta_rate, acceleration_rate = self._law(*z, *ahead, self.alpha, self.T)
         command = clip_inputs([self.acceleration, float(delta_rate)], self.limits)
         self.acceleration = clip(self.acceleration + float(acceleration_rate) * self.dt,
                                  self.limits, "a")

@@ -36,7 +36,7 @@ ALONG_GAIN = 0.5
 """k_s of the along-track correction of the speed target [1/s]."""
 SEARCH_BEHIND = 2.0
 """How far before the reference's current time the nearest path point is searched [s]."""
-SEARCH_AHEAD = 8.0
+SEARCH_AHEAD = 4.0
 """How far after it [s] (the goal search too)."""
 SEARCH_SPACING = 0.02
 """Spacing of the searched path points [s]."""
