@@ -249,9 +249,11 @@ def metrics(result):
         transient on; ``rms_heading_error`` [rad]: of wrap(θ - θ_r(t)), θ_r from flatness;
         ``rms_acceleration`` [m/s²], ``rms_steering_rate`` [rad/s]: of the applied inputs
         (the control effort); ``violations``: the fraction of control periods in which the
-        controller asked for an input outside the task's limits (clipped in a limited
-        run); ``exceeded``: the number of samples at which the applied inputs or δ lie
-        outside the applied limits (0 by construction); ``saturated``: the fraction of
+        controller asked for an input outside the task's limits (in a limited run a
+        controller that clips its own command, as all of :mod:`flatnr.baselines` do, has
+        none; the plant clips what one lets through); ``exceeded``: the number of samples
+        at which the applied inputs or δ lie outside the applied limits (0 by
+        construction); ``saturated``: the fraction of
         control periods with an applied input or δ at a limit (0 without limits);
         ``completed``: whether the run reached its duration. Scores of a run that did not
         complete are ``inf`` (errors) or computed on what it ran.
