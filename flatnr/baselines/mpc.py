@@ -302,8 +302,7 @@ class MPC:
     name = "mpc"
 
     def __init__(self, model, reference, *, dt=0.02, limits=None, N=HORIZON, Q=STATE_WEIGHTS,
-                 R=INPUT_WEIGHTS, Q_terminal=None,
-                 tolerance=1e-5, max_iterations=4000):
+                 R=INPUT_WEIGHTS, Q_terminal=None, tolerance=1e-5, max_iterations=4000):
         self.model = check_model(model)
         self.dt = require_number("dt", dt, "give the control period in seconds")
         self.N = require_count("N", N, "give the horizon in steps of dt")
@@ -332,7 +331,7 @@ class MPC:
         reach = np.eye(size, dtype=int)
         reach[:n] |= np.array([[not entry.is_zero for entry in row] for row in
                                (jacobian_x.row_join(jacobian_u)).tolist()], dtype=int)
-        for _ in range(size):
+        for _ in range(int(np.ceil(np.log2(size))) + 1):
             reach = (reach @ reach > 0).astype(int)
         pattern_x, pattern_u = reach[:n, :n] > 0, reach[:n, n:] > 0
         self._setup(pattern_x, pattern_u, tolerance, max_iterations)
