@@ -192,13 +192,12 @@ def run(scenario, filtered=True):
     Returns
     -------
     flatnr.simulation.Simulation
-        Its ``controller`` is "flat+barrier" or "flat"; the barrier values are
-        :func:`flatnr.barriers.values` (simulation, scenario.barriers).
+        Its ``controller`` is "flat+barrier" or "flat"; with the filter, its ``barrier``
+        holds h(t) (:func:`flatnr.barriers.values`).
     """
     scenario = get_scenario(scenario)
     if not isinstance(filtered, bool):
         raise ParameterError("filtered", f"give True or False, got {filtered!r}")
-    model = scenario.filtered_model if filtered else scenario.model
-    controller = barrier_filter.filtered_name("flat") if filtered else "flat"
-    return simulate(model, scenario.reference, scenario.alpha, scenario.T, dt=scenario.dt,
-                    t_final=scenario.t_final, controller=controller, **scenario.initial)
+    return simulate(scenario.model, scenario.reference, scenario.alpha, scenario.T,
+                    dt=scenario.dt, t_final=scenario.t_final,
+                    barriers=scenario.barriers if filtered else None, **scenario.initial)

@@ -118,6 +118,8 @@ class Simulation:
     plant_state : numpy.ndarray or None
         The state of a :class:`flatnr.plants.Plant` (z then holds what it showed the
         controller, without noise, and the controller's integrators).
+    barriers : tuple of flatnr.barriers.Barrier
+        The safety filter's constraints (empty without one); :attr:`barrier` holds h(t).
 
     Derived arrays are computed when first read; a non-finite value in one raises
     :class:`flatnr.TrajectoryError`.
@@ -137,6 +139,14 @@ class Simulation:
     saturated: dict = field(default_factory=dict)
     seed: int = None
     plant_state: np.ndarray = None
+    barriers: tuple = ()
+
+    @cached_property
+    def barrier(self):
+        """h(y(t)) of each barrier, shape (N, len(barriers)): >= 0 where it holds."""
+        from . import barriers
+
+        return barriers.values(self, self.barriers)
 
     @property
     def z_names(self):
@@ -419,7 +429,7 @@ def _real(model, controller, reference, z0, alpha, T, dt, steps, conditions):
 
 def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="flat",
              method="euler", limits=None, windup="none", noise=None, seed=None, delay=0.0,
-             plant=None, **initial):
+             plant=None, barriers=None, **initial):
     """Simulate ``model`` tracking ``reference`` under an NR ``controller`` (§V).
 
     Parameters
@@ -486,6 +496,12 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
     if np.ndim(alpha) or np.ndim(T):
         raise ParameterError("alpha" if np.ndim(alpha) else "T",
                              "must be a number; use simulate_batch for many values")
+    if barriers:
+        from . import barriers as safety
+
+        barriers = tuple(barriers) if isinstance(barriers, list | tuple) else (barriers,)
+        model = safety.filtered_model(paper.get_model(model), barriers, controller)
+        controller = safety.filtered_name(controller)
     model, reference, (alpha,), (T,), dt, t_final = arguments(model, reference, alpha, T, dt,
                                                               t_final, controller)
     alpha, T = float(alpha), float(T)
@@ -511,4 +527,4 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
         z, crossings = run(model, controller, reference, z0, alpha, T, dt, steps)
     return Simulation(model=model, reference=reference, controller=controller, method=method,
                       alpha=alpha, T=T, dt=dt, t=np.arange(steps + 1) * dt, z=z,
-                      singular_crossings=crossings, **extra)
+                      singular_crossings=crossings, barriers=tuple(barriers or ()), **extra)

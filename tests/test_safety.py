@@ -75,3 +75,17 @@ def test_bad_arguments():
         safety.run("lane")
     with pytest.raises(flatnr.ParameterError, match="filtered"):
         safety.run("obstacle", filtered="yes")
+
+
+def test_simulate_with_barriers_is_the_filtered_controller():
+    """``simulate(..., barriers=...)`` runs the filtered law of flatnr.barriers, bit for
+    bit, and records h(t)."""
+    scenario = safety.get_scenario("obstacle")
+    direct = flatnr.simulate(scenario.filtered_model, scenario.reference, scenario.alpha,
+                             scenario.T, dt=scenario.dt, t_final=scenario.t_final,
+                             controller=barriers.filtered_name("flat"), **scenario.initial)
+    through = safety.run(scenario)
+    assert through.controller == "flat+barrier"
+    np.testing.assert_array_equal(through.z, direct.z)
+    np.testing.assert_array_equal(through.barrier, barriers.values(direct, scenario.barriers))
+    assert through.barrier.min() >= 0.0
