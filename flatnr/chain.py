@@ -155,6 +155,32 @@ class FlatChain:
             return derivative_symbol(u, i + 1)
         return derivative_symbol(component, 1)
 
+    def assumptions(self):
+        """The four assumptions of §III-C for this chain, as ``(number, statement, holds,
+        detail)`` rows.
+
+        1. Φ does not depend on derivatives of ν (Φ = Φ(ỹ, ν));
+        2. y = h(x) does not depend on u;
+        3. x does not depend on ν in Φ, for x = x_d and u = u_d of z, as the paper takes
+           them (§IV: u = (θ, v) for the unicycle, (δ, a) for the bicycle);
+        4. z and w = (ỹ, ν) have the same dimension and ∂Φ/∂w has full rank.
+
+        A declaration that fails 1 or 4 is refused when it is made (the chain needs them);
+        3 decides whether the direct NR applies (:attr:`split`).
+        """
+        names = ", ".join(c.name for c in self.u_d)
+        split = (f"with u = u_d = ({names}) and x = x_d the rest of z" if self.split else
+                 f"{len(self.u_d)} components of z depend on ν = y^({self.k + 1}) ({names}), "
+                 f"more than the m = {self.m} a choice of u could take")
+        return [
+            (1, "Φ = Φ(ỹ, ν)", True, f"every component of z uses y up to y^({self.k + 1}) "
+                                    f"at most"),
+            (2, "y = h(x)", True, "the flat output is declared in the states"),
+            (3, "x does not depend on ν", self.split, split),
+            (4, "dim z = dim w, ∂Φ/∂w invertible", True,
+             f"{len(self.z)} = m(k+2) = {self.m * (self.k + 2)}; Ψ(Φ(w)) = w checked"),
+        ]
+
     @derived
     def recovered(self):
         """``{input: expression in z and the controls}`` for the inputs that are not

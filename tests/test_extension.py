@@ -143,3 +143,13 @@ def test_alpha_T_threshold_decides(quadrotor):
                                   t_final=60.0, after=40.0, **HOVER)
     below, above = batch.max_error
     assert below > 10.0 and above < 0.05
+
+
+def test_assumptions_of_the_quadrotor_and_the_bicycle(quadrotor):
+    """Assumption 3 fails for the quadrotor (its velocities depend on ν = y⁽³⁾), holds for
+    the paper's bicycle; the others hold for both."""
+    holds = {number: ok for number, _, ok, _ in quadrotor.chain.assumptions()}
+    assert holds == {1: True, 2: True, 3: False, 4: True}
+    detail = quadrotor.chain.assumptions()[2][3]
+    assert detail.startswith("4 components of z depend on ν = y^(3) (xdot, ydot, thetadot, fdot)")
+    assert all(ok for _, _, ok, _ in flatnr.bicycle.model.chain.assumptions())
