@@ -1,6 +1,8 @@
 """Monte-Carlo studies of one closed loop: drawn parameters and initial states, on any executor.
 
-:func:`monte_carlo` draws every variation up front from ``numpy.random.default_rng(seed)``,
+:func:`monte_carlo` draws the parameters of the model (controller and plant together), of
+the plant alone (the controller keeps the nominal model: a model mismatch) and the initial
+states. It draws every variation up front from ``numpy.random.default_rng(seed)``,
 runs :func:`flatnr.simulate` once per draw (serially, or in chunks on any
 :class:`concurrent.futures.Executor`) and returns a tidy :class:`pandas.DataFrame`: one
 row per run with the drawn values and the tracking metrics of §V (final error, maximum and
@@ -23,6 +25,7 @@ import numpy as np
 
 from .errors import ParameterError, TrajectoryError, require_count, require_number
 from .model import FlatModel, _parameter_value, initial_keyword
+from .plants import SEED_LIMIT
 from .references import Reference
 from .simulation import _initial_state, arguments, simulate
 
@@ -30,6 +33,8 @@ CHUNKS = 16
 """Without ``chunk``, the runs are split into about this many chunks."""
 METRICS = ("final_error", "max_error", "rms_error", "diverged", "failure_time", "failure")
 """The columns of :func:`monte_carlo`'s table after the drawn values."""
+PLANT_PREFIX = "plant_"
+"""The columns of the plant's drawn parameters are this prefix and the parameter's name."""
 _REBUILT = {}
 """Models and references rebuilt in this (worker) process, by their pickled declaration."""
 
@@ -165,17 +170,24 @@ def _spreads(name, given):
     return dict(sorted(given.items()))
 
 
-def _draw_bounds(model, reference, parameters, initial, options):
-    """The checked ``{column: (low, high)}`` of the parameters, then the initial values."""
+def _parameter_bounds(model, parameters, prefix=""):
+    """The checked ``{prefix + name: (low, high)}`` of drawn parameters of ``model``."""
     symbols = {symbol.name: symbol for symbol in model.parameters}
     bounds = {}
     for name, spread in parameters.items():
         if name not in symbols:
             raise ParameterError(name, f"not a parameter of the {model.name}; use "
                                        f"{sorted(symbols) or 'none: it has no parameters'}")
-        bounds[name] = _bounds(name, spread, model.parameter_values[symbols[name]], True)
-        for value in bounds[name]:
+        bounds[prefix + name] = _bounds(name, spread, model.parameter_values[symbols[name]],
+                                        True)
+        for value in bounds[prefix + name]:
             _parameter_value(symbols[name], value)
+    return bounds
+
+
+def _draw_bounds(model, reference, parameters, initial, options):
+    """The checked ``{column: (low, high)}`` of the parameters, then the initial values."""
+    bounds = _parameter_bounds(model, parameters)
     keywords = [initial_keyword(c) for c in model.chain.z]
     for name in initial:
         if name not in keywords:
@@ -205,31 +217,37 @@ def _metrics(simulation, after):
 
 
 def _run_chunk(model, reference, chunk, alpha, T, dt, t_final, controller, after, options):
-    """The rows ``(run, *metrics)`` of the runs ``(run, parameters, initial, seed)``."""
-    variants, rows = {}, []
-    for run, parameters, initial, seed in chunk:
-        key = tuple(parameters.items())
+    """The rows ``(run, *metrics)`` of the runs ``(run, parameters, initial, plant, seed)``
+    (``plant``: the drawn parameters of the plant alone)."""
+    variants, plants, rows = {}, {}, []
+    for run, parameters, initial, plant, seed in chunk:
+        key, plant_key = tuple(parameters.items()), tuple(plant.items())
         try:
             if key not in variants:
                 variants = {key: model.with_parameters(**parameters) if parameters else model}
-            noise_seed = {} if seed is None else {"seed": seed}
+            if plant and plant_key not in plants:
+                plants = {plant_key: model.with_parameters(**plant)}
+            extra = {} if seed is None else {"seed": seed}
+            if plant:
+                extra["plant"] = plants[plant_key]
             simulation = simulate(variants[key], reference, alpha, T, dt=dt, t_final=t_final,
-                                  controller=controller, **options, **initial, **noise_seed)
+                                  controller=controller, **options, **initial, **extra)
             rows.append((run, *_metrics(simulation, after), False, math.nan, ""))
         except TrajectoryError as error:
             rows.append((run, math.nan, math.nan, math.nan, True, float(error.time),
                          str(error)))
         except ParameterError as error:
-            drawn = ", ".join(f"{name} = {value!r}" for name, value in
-                              (parameters | initial).items())
+            drawn = ", ".join([f"{name} = {value!r}" for name, value in
+                               (parameters | initial).items()]
+                              + [f"plant {name} = {value!r}" for name, value in plant.items()])
             raise ParameterError(error.parameter, f"run {run} (drawn {drawn}): "
                                  f"{str(error)[len(error.parameter) + 2:]}") from None
     return rows
 
 
 def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, initial=None,
-                dt=1e-3, t_final=100.0, controller="flat", after=None, executor=None,
-                chunk=None, **options):
+                plant_parameters=None, dt=1e-3, t_final=100.0, controller="flat", after=None,
+                executor=None, chunk=None, **options):
     """A Monte-Carlo study of one closed loop: ``runs`` draws of parameters and initial states.
 
     Parameters
@@ -252,6 +270,12 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         ``px0`` …) is uniform in ``nominal ± spread`` (absolute, in the state's unit), the
         nominal being what :func:`flatnr.simulate` would start from; or
         ``{keyword: (low, high)}``.
+    plant_parameters : dict, optional
+        ``{name: spread}`` or ``{name: (low, high)}`` as ``parameters``, drawn for the plant
+        alone: the controller keeps ``model`` (its nominal values, or the run's draw of
+        ``parameters``) and drives ``model.with_parameters(**draw)`` (the ``plant=`` of
+        :func:`flatnr.simulate`, in the compiled core): a model mismatch. Its columns are
+        ``plant_`` + name; not together with ``plant=``.
     after : float, optional
         Start of the window of the maximum and RMS errors [s], in [0, t_final]; default
         t_final / 5 (20 s of the paper's 100 s).
@@ -271,15 +295,19 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
     Every value is drawn before any run, so the table does not depend on the executor or
     the chunk size. ``rng = numpy.random.default_rng(seed)`` draws, in this order: for each
     varied parameter in the alphabetical order of its name, then for each varied initial
-    value in the alphabetical order of its keyword, ``rng.uniform(low, high, runs)`` (a
-    zero spread draws too, and gives the nominal value exactly); then, with ``noise``,
-    ``rng.integers(2**63, size=runs)``, the runs' noise seeds.
+    value in the alphabetical order of its keyword, then for each plant parameter in the
+    alphabetical order of its name, ``rng.uniform(low, high, runs)`` (a zero spread draws
+    too, and gives the nominal value exactly; a plant at the controller's values is the
+    controller's model, :func:`flatnr.simulate` without ``plant=``); then, with ``noise``,
+    ``rng.integers(flatnr.plants.SEED_LIMIT, size=runs)``, the runs' noise seeds
+    (:func:`flatnr.simulate` takes seeds below 2**32).
 
     Returns
     -------
     pandas.DataFrame
         One row per run (index ``run``, 0 … runs - 1): a column per varied parameter and
-        initial value (its draw), ``noise_seed`` with ``noise``, then ``final_error``
+        initial value (its draw), one per plant parameter (``plant_l`` …),
+        ``noise_seed`` with ``noise``, then ``final_error``
         (``|r - y|`` at t_final), ``max_error`` and ``rms_error`` (over [after, t_final])
         [m for the vehicles], ``diverged`` (the run stopped with a
         :class:`flatnr.TrajectoryError`; its errors are then NaN), ``failure_time`` [s]
@@ -306,14 +334,21 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         raise ParameterError("after", f"must be in [0, t_final = {t_final:g}] s, got {after}")
     size = chunk_size(runs, chunk)
     parameters, initial = _spreads("parameters", parameters), _spreads("initial", initial)
+    plant_parameters = _spreads("plant_parameters", plant_parameters)
+    if plant_parameters and "plant" in options:
+        raise ParameterError("plant_parameters", "draws the parameters of a plant of the "
+                                                 "model's own declaration; give it or plant=, "
+                                                 "not both")
     bounds = _draw_bounds(model, reference, parameters, initial, options)
+    bounds |= _parameter_bounds(model, plant_parameters, PLANT_PREFIX)
     rng = np.random.default_rng(seed)
     columns = {name: rng.uniform(low, high, runs) for name, (low, high) in bounds.items()}
-    seeds = rng.integers(2**63, size=runs) if "noise" in options else None
+    seeds = rng.integers(SEED_LIMIT, size=runs) if "noise" in options else None
     work = [(run, {name: float(columns[name][run]) for name in parameters},
              {name: float(columns[name][run]) for name in initial},
+             {name: float(columns[PLANT_PREFIX + name][run]) for name in plant_parameters},
              None if seeds is None else int(seeds[run])) for run in range(runs)]
-    work.sort(key=lambda item: tuple(item[1].values()))
+    work.sort(key=lambda item: (tuple(item[1].values()), tuple(item[3].values())))
     chunks = [work[first:first + size] for first in range(0, runs, size)]
     results = run_chunks(executor, _run_chunk, model, reference, chunks, float(alpha),
                          float(T), dt, t_final, controller, after, options)

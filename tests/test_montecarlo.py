@@ -3,7 +3,7 @@ table (and simulate_batch's summary) on a process pool and a dask cluster."""
 
 import math
 import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import distributed
 import numpy as np
@@ -131,10 +131,96 @@ def test_noise_runs_get_their_own_seeds(monkeypatch):
     assert_frame_equal(noisy.drop(columns="noise_seed"), plain, check_exact=True)
     rng = np.random.default_rng(8)
     rng.uniform(size=4)
-    assert noisy["noise_seed"].tolist() == rng.integers(2**63, size=4).tolist()
+    assert noisy["noise_seed"].tolist() == rng.integers(flatnr.plants.SEED_LIMIT,
+                                                          size=4).tolist()
     assert {calls[px0] for px0 in noisy["px0"]} == {(seed, 0.01) for seed in
                                                      noisy["noise_seed"]}
     assert noisy["noise_seed"].nunique() == 4
+
+
+def test_noisy_runs_are_the_runs_of_simulate_with_their_seeds():
+    """Without a stand-in for simulate: each noisy row is simulate's run at its noise seed
+    (simulate takes seeds below 2**32), and two seeds give two errors."""
+    noise = {"px": 0.02, "py": 0.02}
+    table = bicycle_table(runs=2, seed=11, noise=noise, limits={"a": (-3.0, 3.0)})
+    assert (table["noise_seed"] < 2**32).all() and table["noise_seed"].nunique() == 2
+    for _, row in table.iterrows():
+        simulation = flatnr.simulate("bicycle", "spiral", 30.0, 0.8, dt=1e-2, t_final=3.0,
+                                     noise=noise, seed=int(row["noise_seed"]),
+                                     limits={"a": (-3.0, 3.0)})
+        assert row["final_error"] == simulation.error[-1]
+    assert table["final_error"].nunique() == 2
+
+
+def _python_plant(wheelbase, z0):
+    """The bicycle's f(x, u) at ``wheelbase``, as a flatnr.plants.Plant (the Python loop)."""
+    dynamics = flatnr.bicycle.model.numeric.dynamics()
+
+    def f(t, x, u):
+        return np.array(dynamics(*x, *u, wheelbase))
+
+    assert [s.name for s in flatnr.bicycle.model.parameters] == ["l"]
+    return flatnr.plants.Plant(f, z0[:5])
+
+
+def test_plant_parameters_draw_the_plant_alone():
+    """plant_l is the wheelbase of the plant the nominal (l = 2 m) controller drives: each
+    row is the Python loop of a Plant with that wheelbase; the same draws given to
+    parameters= (controller and plant together) give other errors."""
+    plant = bicycle_table(runs=3, seed=12, plant_parameters={"l": 0.2})
+    model = bicycle_table(runs=3, seed=12, parameters={"l": 0.2})
+    assert list(plant.columns[:1]) == ["plant_l"]
+    np.testing.assert_array_equal(plant["plant_l"], model["l"])
+    assert plant["plant_l"].between(1.6, 2.4).all() and plant["plant_l"].nunique() == 3
+    assert (plant["final_error"] != model["final_error"]).all()
+    for _, row in plant.iterrows():
+        nominal = flatnr.simulate("bicycle", "spiral", 30.0, 0.8, dt=1e-2, t_final=3.0)
+        loop = flatnr.simulate("bicycle", "spiral", 30.0, 0.8, dt=1e-2, t_final=3.0,
+                               plant=_python_plant(row["plant_l"], nominal.z[0]))
+        assert row["final_error"] == pytest.approx(loop.error[-1], rel=1e-9, abs=1e-12)
+        assert (row["max_error"], row["rms_error"]) == pytest.approx(
+            late_errors(loop, 1.0), rel=1e-9)
+
+
+def test_plant_parameters_with_a_zero_spread_are_the_nominal_run():
+    """A zero spread draws the nominal wheelbase: the plain closed loop, also with limits."""
+    limits = {"a": (-2.0, 2.0), "omega_delta": (-0.4, 0.4)}
+    for options in ({}, {"limits": limits}):
+        table = bicycle_table(runs=2, seed=13, plant_parameters={"l": 0.0}, **options)
+        nominal = flatnr.simulate("bicycle", "spiral", 30.0, 0.8, dt=1e-2, t_final=3.0,
+                                  **options)
+        assert (table["plant_l"] == 2.0).all()
+        assert (table["final_error"] == nominal.error[-1]).all()
+        assert (table["max_error"] == late_errors(nominal, 1.0)[0]).all()
+
+
+@pytest.mark.parametrize("executor", ["pool", "threads"])
+def test_plant_parameters_on_an_executor_give_the_serial_table(executor, request):
+    """Drawn plant and controller wheelbases, a drawn start and noise: the same table."""
+    arguments = {"runs": 4, "seed": 14, "plant_parameters": {"l": 0.2},
+                 "parameters": {"l": (1.9, 2.1)}, "initial": {"px0": 0.5},
+                 "noise": {"px": 0.01}, "limits": {"a": (-3.0, 3.0)}}
+    serial = bicycle_table(**arguments)
+    assert not serial["diverged"].all()
+    if executor == "threads":
+        with ThreadPoolExecutor(2) as threads:
+            remote = bicycle_table(**arguments, executor=threads, chunk=1)
+    else:
+        remote = bicycle_table(**arguments, executor=request.getfixturevalue(executor),
+                               chunk=1)
+    assert_frame_equal(remote, serial, check_exact=True)
+
+
+@pytest.mark.parametrize("arguments, parameter", [
+    ({"plant_parameters": {"k": 0.1}}, "k"), ({"plant_parameters": {"l": 1.0}}, "l"),
+    ({"plant_parameters": {"l": (0.0, 1.0)}}, "l"), ({"plant_parameters": (0.1,)},
+                                                     "plant_parameters"),
+    ({"plant_parameters": {"l": 0.1}, "plant": flatnr.bicycle.model}, "plant_parameters"),
+])
+def test_bad_plant_parameters_name_the_parameter(arguments, parameter):
+    with pytest.raises(flatnr.ParameterError) as caught:
+        bicycle_table(**({"runs": 2, "seed": 0} | arguments))
+    assert caught.value.parameter == parameter
 
 
 @pytest.mark.parametrize("executor", ["pool", "cluster"])
