@@ -16,7 +16,11 @@ And, each in fresh processes: code generation and compilation with an empty cach
 (cold) and from the cache (warm), where a warm process's first
 :func:`flatnr.simulate` must finish within 0.5 s of ``import flatnr``; the command
 line end to end (``simulate bicycle sine --csv F --plot G``, at most 3 s); a batch of
-1000 runs; µs per compiled step. ``python -m flatnr bench`` writes the table as
+1000 runs; µs per compiled step; and the real-conditions target: 10 000 runs of 20 s of
+the bicycle on the spiral with measurement noise and the BMW 320i's limits
+(:mod:`flatnr.commonroad`) by :func:`flatnr.simulate_batch`, with one and with two
+workers (the threads of its compiled batch kernel), at most 60 s with two and a
+near-linear speed-up (at least 1.7× from one to two). ``python -m flatnr bench`` writes the table as
 JSON under ``out/`` (the recorded table in ``bench/results.json`` changes only with
 ``--record``).
 """
@@ -46,13 +50,24 @@ from .simulation import SINGULAR_TOLERANCE, _initial_state
 from .simulation import simulate as simulate_one
 
 TARGETS = {"python_control": 250.0, "python": 15.0, "handwritten": 1.5, "batch_seconds": 10.0,
-           "first_simulate_seconds": 0.5, "cli_seconds": 3.0}
+           "first_simulate_seconds": 0.5, "cli_seconds": 3.0, "real_seconds": 60.0,
+           "real_speedup": 1.7}
 """Speedups of the public call over python-control and the plain loop (at least), its
 slowdown over the hand-written loop (at most), the batch of 1000 runs, a warm process's
-first simulate after import and the command line end to end (seconds, at most)."""
+first simulate after import, the command line end to end and the real-conditions batch with
+two workers (seconds, at most), and that batch's speed-up from one to two workers (at
+least)."""
 SCENARIOS = (("unicycle", "sine"), ("bicycle", "sine"))
 STEPS = 100_000
 DT = 1e-3
+REAL_RUNS = 10_000
+"""Runs of the real-conditions target."""
+REAL_SECONDS = 20.0
+"""The length of each of its runs [s] (20 000 steps of dt = 1e-3 s)."""
+REAL_NOISE = {"px": 0.01, "py": 0.01}
+"""Its measurement noise: σ [m] on the measured rear-axle position."""
+REAL_WORKERS = (1, 2)
+"""Its worker counts: the threads of the compiled batch kernel."""
 RECORDED = Path(__file__).resolve().parents[1] / "bench" / "results.json"
 """The recorded benchmark the book shows (written only with ``--record``)."""
 OUTPUT = Path("out") / "bench" / "results.json"
@@ -319,6 +334,59 @@ def per_step(model_name, controller, repeats):
     return seconds / STEPS * 1e6 if status == 0 else math.nan
 
 
+def real_limits():
+    """The BMW 320i's limits on the bicycle's inputs and steering angle
+    (:func:`flatnr.commonroad.limits` without the speed range)."""
+    from . import commonroad
+
+    return {name: value for name, value in commonroad.limits().items() if name != "v"}
+
+
+def real_conditions(runs=REAL_RUNS, repeats=1, *, t_final=REAL_SECONDS, workers=REAL_WORKERS):
+    """The real-conditions target: ``runs`` runs of the paper's bicycle on the spiral with
+    :data:`REAL_NOISE` and :func:`real_limits`, by :func:`flatnr.simulate_batch`, timed
+    (median of ``repeats``) with each number of ``workers`` (``numba.set_num_threads``).
+
+    Every worker count must give the same runs (checked before the timings are reported).
+
+    Returns
+    -------
+    dict
+        ``seconds`` per worker count, ``speedup`` (the first count's seconds over the last's),
+        the runs' summary (diverged, worst maximum error over [5, t_final] s [m], median time
+        saturated per limited name [s]) and ``met``.
+    """
+    setting = paper.setting("bicycle")
+    options = {"alpha": np.full(runs, setting.alpha), "T": setting.T, "t_final": t_final,
+               "after": min(5.0, t_final), "limits": real_limits(), "noise": REAL_NOISE,
+               "seed": 0}
+    simulate_batch("bicycle", "spiral", **(options | {"alpha": options["alpha"][:2],
+                                                      "t_final": 0.01, "after": 0.0}))
+    threads, seconds, summaries = numba.get_num_threads(), {}, []
+    try:
+        for count in workers:
+            numba.set_num_threads(count)
+            seconds[count], summary = _median(
+                lambda: simulate_batch("bicycle", "spiral", **options), repeats)
+            summaries.append(summary)
+    finally:
+        numba.set_num_threads(threads)
+    for summary in summaries[1:]:
+        np.testing.assert_array_equal(summary.max_error, summaries[0].max_error)
+        np.testing.assert_array_equal(summary.diverged, summaries[0].diverged)
+    summary, fastest = summaries[0], seconds[workers[-1]]
+    speedup = seconds[workers[0]] / fastest
+    return {"model": "bicycle", "reference": "spiral", "runs": runs, "t_final": t_final,
+            "steps": round(t_final / DT), "noise": REAL_NOISE, "limits": real_limits(),
+            "workers": list(workers), "seconds": {str(c): s for c, s in seconds.items()},
+            "speedup": speedup, "diverged": int(summary.diverged.sum()),
+            "worst_max_error": float(np.nanmax(summary.max_error)),
+            "median_saturated": {name: float(np.median(values))
+                                 for name, values in summary.saturated.items()},
+            "met": {"seconds": fastest <= TARGETS["real_seconds"],
+                    "speedup": speedup >= TARGETS["real_speedup"]}}
+
+
 def run(repeats=5, batch_repeats=3, *, steps=STEPS, quick=False):
     """All measurements, as a JSON-ready dict (``quick``: the scenario rows only, with
     ``steps`` Euler steps each)."""
@@ -332,6 +400,7 @@ def run(repeats=5, batch_repeats=3, *, steps=STEPS, quick=False):
         "start": start_costs(models, repeats),
         "cli": cli_cost(max(1, repeats // 2)),
         "batch": [batch(name, batch_repeats) for name in models],
+        "real_conditions": real_conditions(),
         "per_step_us": {name: {c: per_step(name, c, repeats) for c in ("flat", "direct")}
                         for name in models},
         "public_figures": PUBLIC_FIGURES,
@@ -370,12 +439,24 @@ def table(results):
             lines.append(f"batch {b['model']:8} {b['runs']} runs × {b['steps']} steps: "
                          f"{b['seconds']:.2f} s (target <= {TARGETS['batch_seconds']:.0f} s), "
                          f"{b['diverged']} diverged")
+        if "real_conditions" in results:
+            lines.append(real_conditions_line(results["real_conditions"]))
         for name, costs in results["per_step_us"].items():
             lines.append(f"per step {name:8} " + ", ".join(f"{c} {us:.3f} µs"
                                                            for c, us in costs.items()))
         lines.append("")
         lines.append(results["public_figures"])
     return "\n".join(lines)
+
+
+def real_conditions_line(real):
+    """One line of the table for :func:`real_conditions`'s result."""
+    seconds = ", ".join(f"{count} worker{'s' * (count != 1)} {real['seconds'][str(count)]:.2f} s"
+                        for count in real["workers"])
+    return (f"real conditions: {real['runs']} runs × {real['steps']} steps of the "
+            f"{real['model']} on the {real['reference']} with noise and limits: {seconds} "
+            f"(target <= {TARGETS['real_seconds']:.0f} s), speed-up {real['speedup']:.2f}× "
+            f"(target >= {TARGETS['real_speedup']}×), {real['diverged']} diverged")
 
 
 def check_output(output):
