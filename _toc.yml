@@ -18,6 +18,9 @@ parts:
     chapters:
       - file: notebooks/10_sweeps
       - file: notebooks/11_performance
+  - caption: Real conditions
+    chapters:
+      - file: notebooks/16_real_conditions
   - caption: Errata
     chapters:
       - file: notebooks/09_errata
