@@ -20,9 +20,11 @@ documented sweep of each controller's gains (:data:`GRIDS`) on the unscored tuni
 import itertools
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
@@ -42,6 +44,21 @@ FINE_STEP = 1e-3
 CONTROLLERS = ("nr", "pure-pursuit", "stanley", "lqr", "mpc", "nmpc")
 """The controllers :func:`compare` runs by default, by :data:`flatnr.baselines.BASELINES`
 name."""
+RECORDED = Path(__file__).resolve().parents[1] / "comparison" / "results.json"
+"""The recorded comparison the book shows (written only by ``python -m flatnr compare
+--record``)."""
+OUTPUT = Path("out") / "comparison" / "results.json"
+"""Where ``python -m flatnr compare --output`` writes by default in examples (the ignored
+out/ folder)."""
+STORED_CONTROLLERS = ("mpc", "nmpc")
+"""The controllers whose positions a recording stores (:func:`trajectories_path`): the
+expensive ones, which the book does not run live."""
+STORED_EVERY = 5
+"""A recording stores every this many control instants' positions (every 0.1 s)."""
+METRICS = ("rms_error", "max_error", "rms_heading_error", "rms_acceleration",
+           "rms_steering_rate", "violations", "saturated")
+"""The accuracy and effort scores of a row, which a rerun reproduces exactly (the step
+times are not reproducible)."""
 DIVERGED = 1e6
 """A plant state component beyond this (in SI units) ends the run as diverged."""
 GRIDS = {
@@ -50,11 +67,25 @@ GRIDS = {
     "stanley": {"cross_track_gain": (2.0, 4.0, 8.0), "softening_speed": (0.1, 0.25, 0.5)},
     "lqr": {"position_weight": (100.0, 1000.0, 10000.0),
             "steering_rate_weight": (10.0, 100.0, 1000.0)},
+    "mpc": {"N": (20, 40, 60, 80),
+            "Q": ((100.0, 100.0, 1.0, 1.0, 0.1), (1000.0, 1000.0, 1.0, 1.0, 0.1),
+                  (10000.0, 10000.0, 1.0, 1.0, 0.1))},
 }
 """The tuning sweep of each controller: gain name → values tried (every combination).
 NR's α values bracket the paper's 30 and lie above ``flatnr.alpha_threshold(1, T)``, the α
 above which the k = 1 chain is stable (5, 2.5, 1.25 [1/s] for T = 0.2, 0.4, 0.8 s); the
-speed PI of the lateral laws is not swept."""
+speed PI of the lateral laws is not swept. The MPC's horizon N [steps of dt] runs from
+0.4 s to 1.6 s and its state weights Q vary in the position entries (1/m²), the heading,
+speed and steering weights kept at 1, 1 and 0.1; its input weights R are not swept. NMPC
+uses what the MPC's sweep chose (:mod:`flatnr.baselines.nmpc` imports those constants):
+the same cost, horizon and limits."""
+CHEAPER = {"mpc": "N"}
+"""Controller → the gain whose smaller values cost less compute per step (the MPC's
+horizon: the QP grows with N)."""
+TOLERANCE = 0.01
+"""For a controller of :data:`CHEAPER`, :func:`tune` picks the cheapest combination whose
+score is within this fraction of the best: a longer horizon is kept only while it lowers
+the score by more than 1 %."""
 
 
 def _scalar_field(model):
@@ -344,7 +375,9 @@ def tune(name, grid=None, *, tasks=None):
     Returns
     -------
     best : dict
-        The gains with the lowest score.
+        The gains with the lowest score; for a controller of :data:`CHEAPER`, the
+        combination with the smallest value of that gain among those whose score is within
+        :data:`TOLERANCE` of the lowest (ties: the lower score).
     table : list of (dict, float)
         Every combination and its score: the mean over the tasks, each run without and with
         its limits, of the RMS position error [m] after the transient (inf when a run
@@ -362,11 +395,16 @@ def tune(name, grid=None, *, tasks=None):
         scores = [metrics(run(name, task, limits=limited, gains=gains))["rms_error"]
                   for task in tasks for limited in (False, True)]
         table.append((gains, float(np.mean(scores))))
-    best = min(table, key=lambda row: row[1])[0]
+    lowest = min(score for _, score in table)
+    if name in CHEAPER and math.isfinite(lowest):
+        near = [row for row in table if row[1] <= lowest * (1 + TOLERANCE)]
+        best = min(near, key=lambda row: (row[0][CHEAPER[name]], row[1]))[0]
+    else:
+        best = min(table, key=lambda row: row[1])[0]
     return best, table
 
 
-def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True):
+def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, keep=None):
     """Every controller on every task, without and with the task's limits.
 
     Parameters
@@ -379,6 +417,8 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True):
         ``progress(done, total, label)`` after each run.
     core : bool
         Also time NR's compiled core (:func:`core_step_us`) for its rows.
+    keep : callable, optional
+        ``keep(row, result)`` with each row and its :class:`Run` (to store trajectories).
 
     Returns
     -------
@@ -403,10 +443,176 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True):
                 rows.append({"task": task, "controller": controller, "limits": limited,
                              **scores, "step_us_mean": mean, "step_us_p99": p99,
                              "core_step_us": core_time, "failure": result.failure})
+                if keep is not None:
+                    keep(rows[-1], result)
                 if progress is not None:
                     progress(len(rows), total, f"{task} {controller}"
                                                f"{' limited' if limited else ''}")
     return rows
+
+
+def chosen_gains():
+    """The gains every controller runs with by default: the constants of
+    :mod:`flatnr.baselines` (tuned by :func:`tune` where :data:`GRIDS` has a sweep).
+
+    Returns
+    -------
+    list of dict
+        ``controller``, ``gain`` (the keyword), ``value``, ``unit``, ``tuned`` (bool).
+    """
+    from .baselines import loops, lqr, mpc, nr, pure_pursuit, stanley
+
+    rows = [("nr", "alpha", nr.ALPHA, "1/s"), ("nr", "T", nr.HORIZON, "s"),
+            ("pure-pursuit", "lookahead_minimum", pure_pursuit.LOOKAHEAD_MINIMUM, "m"),
+            ("pure-pursuit", "lookahead_gain", pure_pursuit.LOOKAHEAD_GAIN, "s"),
+            ("stanley", "cross_track_gain", stanley.CROSS_TRACK_GAIN, "1/s"),
+            ("stanley", "softening_speed", stanley.SOFTENING_SPEED, "m/s")]
+    for name, module in (("pure-pursuit", pure_pursuit), ("stanley", stanley)):
+        rows += [(name, "speed_proportional", module.SPEED_PROPORTIONAL, "1/s"),
+                 (name, "speed_integral", module.SPEED_INTEGRAL, "1/s²"),
+                 (name, "along_gain", module.ALONG_GAIN, "1/s"),
+                 (name, "servo time constant τ_δ", loops.SERVO_TIME_CONSTANT, "s")]
+    rows += [("lqr", "position_weight", lqr.POSITION_WEIGHT, "1/m²"),
+             ("lqr", "heading_weight", lqr.HEADING_WEIGHT, "1/rad²"),
+             ("lqr", "speed_weight", lqr.SPEED_WEIGHT, "s²/m²"),
+             ("lqr", "steering_weight", lqr.STEERING_WEIGHT, "1/rad²"),
+             ("lqr", "acceleration_weight", lqr.ACCELERATION_WEIGHT, "s⁴/m²"),
+             ("lqr", "steering_rate_weight", lqr.STEERING_RATE_WEIGHT, "s²/rad²")]
+    for name in ("mpc", "nmpc"):
+        rows += [(name, "N", mpc.HORIZON, "steps of dt"),
+                 (name, "Q", mpc.STATE_WEIGHTS, "1/m², 1/m², 1/rad², s²/m², 1/rad²"),
+                 (name, "R", mpc.INPUT_WEIGHTS, "s⁴/m², s²/rad²"),
+                 (name, "Q_terminal", "10 Q", "as Q")]
+    swept = {(name, gain) for name, grid in GRIDS.items() for gain in grid}
+    swept |= {("nmpc", gain) for gain in GRIDS["mpc"]}
+    return [{"controller": name, "gain": gain, "value": value, "unit": unit,
+             "tuned": (name, gain) in swept} for name, gain, value, unit in rows]
+
+
+def side_by_side(task="lane-change", controllers=("nr", "mpc"), *, steps=300, repeats=3,
+                 limits=True):
+    """The mean ``step`` time of each controller, measured in this process in alternation.
+
+    Each of ``repeats`` rounds runs every controller in turn for ``steps`` control periods of
+    ``task`` in the plant loop (:func:`run`); the step times of all rounds are pooled.
+
+    Parameters
+    ----------
+    task : Task or str
+    controllers : sequence of str
+        Names of :data:`flatnr.baselines.BASELINES`.
+    steps, repeats : int
+    limits : bool
+        Run with the task's limits.
+
+    Returns
+    -------
+    dict
+        Controller → {``mean_us``, ``median_us``, ``p99_us``, ``steps``}.
+    """
+    from .errors import require_count
+
+    task = tracking_tasks.get_task(task)
+    steps = require_count("steps", steps, "give the control periods per run")
+    repeats = require_count("repeats", repeats, "give the rounds")
+    pooled = {name: [] for name in controllers}
+    for _ in range(repeats):
+        for name in controllers:
+            result = run(name, task, limits=limits, duration=steps * CONTROL_PERIOD)
+            if result.failure is not None:
+                raise ParameterError("task", f"{name} failed on {task.name}: {result.failure}")
+            pooled[name].append(result.step_ns)
+    times = {}
+    for name, parts in pooled.items():
+        microseconds = np.concatenate(parts) / 1e3
+        times[name] = {"mean_us": float(np.mean(microseconds)),
+                       "median_us": float(np.median(microseconds)),
+                       "p99_us": float(np.percentile(microseconds, 99)),
+                       "steps": len(microseconds)}
+    return times
+
+
+def document(rows):
+    """The JSON document of a recording: ``machine`` (:func:`flatnr.bench.machine`, with the
+    date), the loop's settings, the default gains (:func:`chosen_gains`) and the ``rows``
+    of :func:`compare` (non-finite numbers as null)."""
+    from .bench import machine
+
+    return {"machine": machine(), "command": "python -m flatnr compare",
+            "control_period": CONTROL_PERIOD, "fine_step": FINE_STEP,
+            "gains": [{key: list(value) if isinstance(value, tuple) else value
+                       for key, value in row.items()} for row in chosen_gains()],
+            "rows": [{key: _json_value(value) for key, value in row.items()} for row in rows]}
+
+
+def trajectories_path(output):
+    """The positions stored with the recording ``output``: ``<stem>-trajectories.npz``."""
+    output = Path(output)
+    return output.with_name(f"{output.stem}-trajectories.npz")
+
+
+def trajectory_key(task, controller, limited):
+    """The key of a run's positions in a :func:`trajectories_path` file."""
+    return f"{task}__{controller}__{'limits' if limited else 'free'}"
+
+
+def write(rows, runs, output):
+    """Write a recording: :func:`document` of ``rows`` as JSON to ``output``, and the
+    positions (p_x, p_y) [m] every :data:`STORED_EVERY` control instants of ``runs``
+    (key → :class:`Run`) as compressed arrays of shape (2, count) next to it
+    (:func:`trajectories_path`). Both are written to a temporary file and renamed.
+
+    Returns
+    -------
+    pathlib.Path
+        ``output``.
+    """
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {key: result.states[::STORED_EVERY, :2].T.copy() for key, result in runs.items()}
+    stored = trajectories_path(output)
+    temporary = stored.with_name(f".{stored.stem}.{os.getpid()}.tmp.npz")
+    np.savez_compressed(temporary, **arrays)
+    os.replace(temporary, stored)
+    temporary = output.with_name(f".{output.name}.{os.getpid()}.tmp")
+    temporary.write_text(json.dumps(document(rows), indent=1, allow_nan=False,
+                                    ensure_ascii=False) + "\n")
+    os.replace(temporary, output)
+    return output
+
+
+def recorded(path=RECORDED):
+    """The recorded comparison (:func:`write`'s JSON document) at ``path``.
+
+    Raises
+    ------
+    ParameterError
+        When there is no recording at ``path`` (run ``python -m flatnr compare --record``).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError("path", f"no recording at {path}; run python -m flatnr compare "
+                                     f"--record (or --output {path})")
+    return json.loads(path.read_text())
+
+
+def recorded_positions(task, controller, limited, path=RECORDED):
+    """The stored positions of one recorded run: times [s], shape (count,), and (p_x, p_y)
+    [m], shape (2, count).
+
+    Raises
+    ------
+    ParameterError
+        When the recording has no positions of that run.
+    """
+    with np.load(trajectories_path(path)) as stored:
+        key = trajectory_key(task, controller, limited)
+        if key not in stored:
+            raise ParameterError("controller", f"the recording stores the positions of "
+                                               f"{', '.join(STORED_CONTROLLERS)} only, not "
+                                               f"{key}")
+        positions = stored[key]
+    return np.arange(positions.shape[1]) * STORED_EVERY * CONTROL_PERIOD, positions
 
 
 def _json_value(value):
@@ -452,6 +658,14 @@ def add_arguments(parser):
     parser.add_argument("--json", action="store_true",
                         help="print a JSON list of rows {task, controller, limits, rms_error, "
                              "max_error, step_us_mean, step_us_p99, ...}")
+    parser.add_argument("--output", type=Path, metavar="FILE",
+                        help="also write the rows, the machine and the date as JSON to FILE "
+                             "(e.g. out/comparison/results.json), and the positions of the "
+                             "mpc and nmpc runs next to it (FILE's stem + "
+                             "-trajectories.npz)")
+    parser.add_argument("--record", action="store_true",
+                        help="write the recorded comparison the book shows, "
+                             "comparison/results.json (and its trajectories)")
 
 
 def main(arguments):
@@ -474,7 +688,19 @@ def main(arguments):
             except ParameterError as error:
                 raise ParameterError("controllers", str(error).removeprefix(
                     f"{error.parameter}: ")) from None
-        rows = compare(tasks, controllers, progress=progress_bar)
+        if arguments.record and arguments.output is not None:
+            raise ParameterError("output", "not allowed with --record (which writes "
+                                           "comparison/results.json); give one of them")
+        output = RECORDED if arguments.record else arguments.output
+        if output is not None and (output.is_dir() or output.suffix != ".json"):
+            raise ParameterError("output", f"{output} is not a .json file path; give one")
+        runs = {}
+
+        def keep(row, result):
+            if output is not None and row["controller"] in STORED_CONTROLLERS:
+                runs[trajectory_key(row["task"], row["controller"], row["limits"])] = result
+
+        rows = compare(tasks, controllers, progress=progress_bar, keep=keep)
     except ParameterError as error:
         raise CommandLineError(_parameter_message(error)) from None
     if arguments.json:
@@ -486,9 +712,15 @@ def main(arguments):
         print(json.dumps(document, indent=2, allow_nan=False))
     else:
         print(table(rows))
+    if output is not None:
+        print(f"wrote {write(rows, runs, output)} and {trajectories_path(output)}",
+              file=sys.stderr)
     sys.stdout.flush()
     return 0
 
 
-__all__ = ["CONTROLLERS", "GRIDS", "Run", "add_arguments", "compare",
-           "core_step_us", "main", "metrics", "run", "step_times", "table", "tune"]
+__all__ = ["CHEAPER", "CONTROLLERS", "GRIDS", "METRICS", "OUTPUT", "RECORDED", "Run",
+           "TOLERANCE", "add_arguments", "chosen_gains", "compare", "core_step_us",
+           "document", "main", "metrics", "recorded", "recorded_positions", "run",
+           "side_by_side", "step_times", "table", "trajectories_path", "trajectory_key",
+           "tune", "write"]

@@ -42,12 +42,14 @@ INPUT_NAMES = ("a", "omega_delta")
 """The bicycle's inputs the baselines command, in order."""
 ANGLE = "theta"
 """The state whose error is wrapped to [-π, π)."""
-HORIZON = 40
-"""Default horizon [steps]: 0.8 s at dt = 0.02 s (the paper's T). Chosen by trial: with
-limits a = ±3 m/s², ω_δ = ±1 rad/s, δ = ±0.5 rad and a 1 m initial offset from a circle of
-radius 10 m at 5 m/s, the loop did not converge at 20 steps (0.4 s) and did at 40."""
-STATE_WEIGHTS = (10.0, 10.0, 1.0, 1.0, 0.1)
-"""Default Q for (p_x, p_y, θ, v, δ) [1/m², 1/m², 1/rad², s²/m², 1/rad²]."""
+HORIZON = 60
+"""Default horizon [steps]: 1.2 s at dt = 0.02 s, chosen with :data:`STATE_WEIGHTS` by
+:func:`flatnr.comparison.tune` on the tuning tasks (``flatnr.comparison.GRIDS["mpc"]``):
+the shortest horizon whose score is within 1 % of the sweep's best (N = 80 scores 0.2 %
+better, N = 40 8 % worse)."""
+STATE_WEIGHTS = (1000.0, 1000.0, 1.0, 1.0, 0.1)
+"""Default Q for (p_x, p_y, θ, v, δ) [1/m², 1/m², 1/rad², s²/m², 1/rad²]; the position
+entries chosen by :func:`flatnr.comparison.tune` (the sweep's middle value)."""
 INPUT_WEIGHTS = (1.0, 1.0)
 """Default R for (a, ω_δ) [s⁴/m², s²/rad²]."""
 
