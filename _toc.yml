@@ -18,6 +18,9 @@ parts:
     chapters:
       - file: notebooks/10_sweeps
       - file: notebooks/11_performance
+  - caption: Against the usual trackers
+    chapters:
+      - file: notebooks/17_comparison
   - caption: Errata
     chapters:
       - file: notebooks/09_errata

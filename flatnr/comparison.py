@@ -14,7 +14,12 @@ separately (:func:`core_step_us`: :func:`flatnr.simulate`'s run time over its st
 :func:`metrics` scores a :class:`Run` after its task's transient window; :func:`tune` is the
 documented sweep of each controller's gains (:data:`GRIDS`) on the unscored tuning tasks;
 :func:`compare` builds the table that ``python -m flatnr compare`` prints
-(:func:`add_arguments`, :func:`main`).
+(:func:`add_arguments`, :func:`main`); with ``--record`` it also writes the recording the
+book reads, :data:`RECORDED` (the rows, the machine and the date, the default gains) and
+the MPC and NMPC positions next to it (:func:`write`, :func:`recorded`,
+:func:`recorded_positions`); ``--output FILE`` writes the same elsewhere (examples use
+:data:`OUTPUT`, under the ignored out/ folder). :func:`side_by_side` times controllers in
+alternation in one process.
 """
 
 import itertools

@@ -123,3 +123,31 @@ def test_bad_limits_are_refused(limits):
 def test_a_model_without_the_bicycle_states_is_refused(point_mass):
     with pytest.raises(flatnr.ParameterError, match="model"):
         baselines.get("lqr")(point_mass, tracking_tasks.circle())
+
+
+def test_nr_step_is_the_vector_law_of_the_model():
+    """The scalar law of the NR step against ``model.numeric.controls`` (the vectorised
+    lambdification of the same law), the reference ahead from ``reference.derivatives``,
+    and the integral of ȧ against a hand-written Euler sum with clipping."""
+    from flatnr.baselines.nr import NewtonRaphson
+
+    model = flatnr.bicycle.model.with_parameters(l=2.9)
+    reference = tracking_tasks.circle(10.0, 5.0)
+    limits = {"a": (-0.5, 0.4), "omega_delta": (-0.3, 0.3)}
+    controller = NewtonRaphson(model, reference, dt=0.02, limits=limits, alpha=20.0, T=0.5)
+    controller.reset(None)
+    rng = np.random.default_rng(7)
+    acceleration = 0.0
+    for step in range(40):
+        t = 0.02 * step
+        state = np.array([*rng.uniform(-1, 1, 3), rng.uniform(3, 6), rng.uniform(-0.2, 0.2)])
+        ahead = reference.derivatives(t + 0.5, 0)[0]
+        delta_rate, acceleration_rate = model.numeric.controls(
+            "flat", [*state, acceleration], ahead, 20.0, 0.5)
+        command = controller.step(state, t)
+        assert command.shape == (2,)
+        assert command[0] == pytest.approx(np.clip(acceleration, -0.5, 0.4), abs=1e-12)
+        assert command[1] == pytest.approx(np.clip(delta_rate, -0.3, 0.3), rel=1e-10,
+                                           abs=1e-12)
+        acceleration = float(np.clip(acceleration + acceleration_rate * 0.02, -0.5, 0.4))
+        assert controller.acceleration == pytest.approx(acceleration, rel=1e-10, abs=1e-12)

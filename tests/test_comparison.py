@@ -12,8 +12,8 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 import flatnr
-from flatnr import cli, comparison, tracking_tasks
-from flatnr.baselines import lqr, nr, pure_pursuit, stanley
+from flatnr import baselines, cli, comparison, tracking_tasks
+from flatnr.baselines import lqr, mpc, nr, pure_pursuit, stanley
 from flatnr.tracking_tasks import Task
 
 
@@ -178,3 +178,91 @@ def test_stanley_course_passes_the_way_points_at_30_km_per_hour():
         assert np.min(np.hypot(*(positions - np.array(point)[:, None]))) < 0.05
     speed = np.hypot(*course.derivatives(times, 1)[1])
     np.testing.assert_allclose(speed, 30 / 3.6, rtol=1e-3)
+
+
+def test_the_mpc_horizon_and_weights_are_what_the_sweep_picks():
+    """The stored N and Q against their neighbours of the full grid: along N, a longer
+    horizon scores at most 1 % better (and a shorter one worse), so the stored one wins by
+    the cheaper-within-tolerance rule; along the position weight the stored Q scores best."""
+    grid = comparison.GRIDS["mpc"]
+    horizons, weights = grid["N"], grid["Q"]
+    stored_N, stored_Q = mpc.HORIZON, tuple(mpc.STATE_WEIGHTS)
+    assert stored_N in horizons and stored_Q in weights
+    i, j = horizons.index(stored_N), weights.index(stored_Q)
+    best, table = comparison.tune("mpc", {"N": horizons[max(i - 1, 0): i + 2],
+                                          "Q": (stored_Q,)})
+    assert best == {"N": stored_N, "Q": stored_Q}
+    scores = {gains["N"]: score for gains, score in table}
+    assert min(scores.values()) >= scores[stored_N] / (1 + comparison.TOLERANCE)
+    assert all(score > scores[stored_N] * (1 + comparison.TOLERANCE)
+               for N, score in scores.items() if N < stored_N)
+    best, _ = comparison.tune("mpc", {"N": (stored_N,),
+                                      "Q": weights[max(j - 1, 0): j + 2]})
+    assert best == {"N": stored_N, "Q": stored_Q}
+
+
+def test_the_recorded_mpc_and_nmpc_rows_are_reproduced():
+    """Rerun the mpc and nmpc rows of the recording on the lane change with limits: the
+    accuracy and effort scores and the stored positions must be the recorded ones, and the
+    recording's gains today's defaults."""
+    document = comparison.recorded()
+    assert document["gains"] == comparison.document([])["gains"]
+    assert document["machine"]["date"] and document["machine"]["cpu"]
+    rows = {(row["task"], row["controller"], row["limits"]): row for row in document["rows"]}
+    assert len(rows) == len(tracking_tasks.tasks()) * len(comparison.CONTROLLERS) * 2
+    for controller in ("mpc", "nmpc"):
+        result = comparison.run(controller, "lane-change", limits=True)
+        scores = comparison.metrics(result)
+        row = rows["lane-change", controller, True]
+        for key in comparison.METRICS:
+            assert scores[key] == pytest.approx(row[key], rel=1e-9, abs=1e-15), key
+        times, positions = comparison.recorded_positions("lane-change", controller, True)
+        np.testing.assert_allclose(positions, result.states[::comparison.STORED_EVERY, :2].T,
+                                   rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(times, result.t[::comparison.STORED_EVERY], atol=1e-12)
+
+
+def test_compare_writes_a_recording_with_output(tmp_path):
+    output = tmp_path / "comparison" / "rows.json"
+    parser = __import__("argparse").ArgumentParser()
+    comparison.add_arguments(parser)
+    arguments = parser.parse_args(["--tasks", "lane-change", "--controllers", "stanley,mpc",
+                                   "--output", str(output)])
+    with redirect_stdout(io.StringIO()):
+        assert comparison.main(arguments) == 0
+    document = comparison.recorded(output)
+    assert [(row["controller"], row["limits"]) for row in document["rows"]] == [
+        ("stanley", False), ("stanley", True), ("mpc", False), ("mpc", True)]
+    assert {"cpu", "date"} <= set(document["machine"])
+    assert document["control_period"] == comparison.CONTROL_PERIOD
+    times, positions = comparison.recorded_positions("lane-change", "mpc", True, output)
+    assert positions.shape == (2, len(times))
+    reference = tracking_tasks.lane_change()(times)
+    assert np.max(np.hypot(*(positions - reference))) < 0.05
+    with pytest.raises(flatnr.ParameterError, match="stores the positions"):
+        comparison.recorded_positions("lane-change", "stanley", True, output)
+
+
+def test_record_and_output_together_are_refused(capsys):
+    assert cli.main(["compare", "--record", "--output", "x.json"]) == 2
+    assert "--record" in capsys.readouterr().err
+
+
+def test_side_by_side_times_each_controller_in_turn():
+    times = comparison.side_by_side("lane-change", ("nr", "stanley"), steps=20, repeats=2)
+    assert set(times) == {"nr", "stanley"}
+    for entry in times.values():
+        assert entry["steps"] == 40
+        assert 0 < entry["median_us"] <= entry["p99_us"]
+
+
+def test_chosen_gains_are_the_constructors_defaults():
+    import inspect
+
+    classes = {name: baselines.get(name) for name in comparison.CONTROLLERS}
+    for row in comparison.chosen_gains():
+        parameters = inspect.signature(classes[row["controller"]]).parameters
+        if row["gain"] in parameters and not isinstance(row["value"], str):
+            assert parameters[row["gain"]].default == row["value"], row
+        assert row["tuned"] == (row["gain"] in comparison.GRIDS.get(
+            "mpc" if row["controller"] == "nmpc" else row["controller"], {}))
