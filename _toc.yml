@@ -21,6 +21,9 @@ parts:
   - caption: Real conditions
     chapters:
       - file: notebooks/16_real_conditions
+  - caption: Against the usual trackers
+    chapters:
+      - file: notebooks/17_comparison
   - caption: Errata
     chapters:
       - file: notebooks/09_errata

@@ -131,7 +131,7 @@ def cost_matrices(controller):
 
 
 def test_qp_equals_the_unconstrained_closed_form():
-    controller = MPC(MODEL, CIRCLE, dt=DT, N=15)
+    controller = MPC(MODEL, CIRCLE, dt=DT, N=15, Q=(10.0, 10.0, 1.0, 1.0, 0.1))
     t = 1.3
     states, _ = circle_reference([t])
     state = states[:, 0] + [0.2, -0.1, 0.05, -0.3, 0.02]
@@ -148,7 +148,8 @@ def test_qp_equals_the_unconstrained_closed_form():
 
 def test_qp_equals_an_independent_constrained_solve():
     limits = {"a": (-0.5, 0.5), "omega_delta": (-0.3, 0.3), "delta": (0.1, 0.25)}
-    controller = MPC(MODEL, CIRCLE, dt=DT, N=15, limits=limits, tolerance=1e-7)
+    controller = MPC(MODEL, CIRCLE, dt=DT, N=15, limits=limits, tolerance=1e-7,
+                     Q=(10.0, 10.0, 1.0, 1.0, 0.1))
     t = 0.4
     states, _ = circle_reference([t])
     state = states[:, 0] + [0.5, 0.4, -0.1, 0.5, 0.03]
@@ -195,8 +196,9 @@ def test_nmpc_agrees_with_mpc_near_the_reference():
     states, inputs = circle_reference([t])
     offset = np.array([0.01, -0.005, 0.002, 0.01, 0.001])
     state = states[:, 0] + offset
-    linear = MPC(MODEL, CIRCLE, dt=DT, tolerance=1e-8)
-    nonlinear = NMPC(MODEL, CIRCLE, dt=DT)
+    weights = dict(N=40, Q=(10.0, 10.0, 1.0, 1.0, 0.1))
+    linear = MPC(MODEL, CIRCLE, dt=DT, tolerance=1e-8, **weights)
+    nonlinear = NMPC(MODEL, CIRCLE, dt=DT, **weights)
     linear.reset(state, t)
     nonlinear.reset(state, t)
     feedback = linear.step(state, t) - inputs[:, 0]
