@@ -101,9 +101,11 @@ class FlatModel:
         ``f(x, u)``, one per state, in the states, inputs and parameters.
     flat_output : sequence of sympy expressions
         ``y = h(x)``, m expressions in the states and parameters.
-    parametrisation : dict
+    parametrisation : dict, optional
         Φ: every state and input as an expression of the symbols ``y_i^(j)``
-        (:func:`flatnr.symbols.flat_output_derivative`) and the parameters.
+        (:func:`flatnr.symbols.flat_output_derivative`) and the parameters. When omitted,
+        it is derived from the dynamics and the flat output
+        (:func:`flatnr.derivation.derive_parametrisation`); either way it is verified.
     parameters : dict, optional
         ``{symbol: (value, unit)}`` for every other symbol of the declaration; a
         value must satisfy the symbol's sympy assumptions (``positive=True`` …).
@@ -137,8 +139,9 @@ class FlatModel:
         self.dynamics = _matrix("dynamics", dynamics, "state")
         self.flat_output = _matrix("flat_output", flat_output, "input")
         self.parameters = self._checked_parameters(parameters)
-        self.parametrisation = self._checked_parametrisation(parametrisation)
         self._check_symbols()
+        self.parametrisation = self._checked_parametrisation(parametrisation)
+        self._check_parametrisation_symbols()
         self._check_chain()
         self._check_flatness()
         self.own_controllers = {}
@@ -164,8 +167,7 @@ class FlatModel:
 
     def _checked_parametrisation(self, parametrisation):
         if parametrisation is None:
-            raise ParameterError("parametrisation", "give Φ: every state and input as an "
-                                 "expression of flatnr.symbols.flat_output_derivative(i, j)")
+            return self._derived_parametrisation()
         if not isinstance(parametrisation, dict):
             raise ParameterError("parametrisation", f"give a dict {{symbol: expression}}, got "
                                                     f"{parametrisation!r}")
@@ -174,6 +176,22 @@ class FlatModel:
             raise ParameterError("parametrisation", f"Φ must give every state and input, "
                                                     f"missing {missing}")
         return {symbol: sp.sympify(value) for symbol, value in parametrisation.items()}
+
+    def _derived_parametrisation(self):
+        """Φ derived from the dynamics and the flat output (:mod:`flatnr.derivation`), kept
+        in the cache between processes under the declaration without Φ."""
+        import pickle
+
+        from .derivation import derive_parametrisation
+
+        text = sp.srepr((self.states, self.inputs, self.dynamics, self.flat_output,
+                         tuple(sorted(self.parameters, key=lambda s: s.name))))
+        digest = hashlib.sha256((text + cache.source_version()).encode()).hexdigest()
+        key = f"parametrisation:{digest}"
+        _, data = cache.memoize(key, lambda: pickle.dumps(derive_parametrisation(
+            self.states, self.inputs, self.dynamics, self.flat_output, tuple(self.parameters))),
+            "pickle")
+        return pickle.loads(data)  # noqa: S301 (a verified entry of ours)
 
     def _check_symbols(self):
         n, m = len(self.states), len(self.inputs)
@@ -201,6 +219,9 @@ class FlatModel:
             if extra:
                 self._unknown(part, extra, "states" if part == "flat_output" else
                               "states, inputs")
+
+    def _check_parametrisation_symbols(self):
+        parameters = set(self.parameters)
         for symbol, expression in self.parametrisation.items():
             extra = {s for s in expression.free_symbols
                      if not is_flat_output_derivative(s)} - parameters
