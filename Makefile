@@ -15,7 +15,7 @@ SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
 EXECUTED := _build/executed
 
 .PHONY: book test nbval unit unit-and-notebooks other-notebooks half-of-notebooks \
-	other-half
+	other-half rendered-book packaging
 
 $(STAMP): environment.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -66,7 +66,8 @@ other-half: $(STAMP)
 	$(BIN)/python -m pytest $(NBVAL) $(OTHER_HALF)
 
 unit-and-notebooks: $(STAMP)
-	$(BIN)/python -m pytest tests --ignore=tests/browser $(NBVAL) $(BESIDE_UNIT) --durations=5
+	$(BIN)/python -m pytest tests --ignore=tests/browser --ignore=tests/test_packaging.py \
+		$(NBVAL) $(BESIDE_UNIT) --durations=5
 
 other-notebooks: $(STAMP)
 	$(BIN)/python -m pytest $(NBVAL) $(OTHER_NOTEBOOKS) --durations=5
@@ -96,6 +97,14 @@ test: $(STAMP) $(CHROMIUM)
 	$(BIN)/ruff check flatnr tests notebooks/conftest.py
 	rm -rf $(EXECUTED)
 	$(MAKE) --no-print-directory -j2 --output-sync=target unit-and-notebooks other-notebooks
+	$(MAKE) --no-print-directory -j2 --output-sync=target rendered-book packaging
+	$(BIN)/python -m pytest tests/browser
+
+# The strict build of what nbval stored, beside the packaging test (a clean pip install in
+# a new virtual environment, mostly waiting on pip).
+rendered-book: $(STAMP)
 	$(BIN)/python -c "$$CACHE_CONFIG" $(EXECUTED)
 	$(BIN)/jupyter-book build . --config $(EXECUTED)/_config.yml --all -W -n --keep-going
-	$(BIN)/python -m pytest tests/browser
+
+packaging: $(STAMP)
+	$(BIN)/python -m pytest tests/test_packaging.py

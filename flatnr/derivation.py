@@ -300,10 +300,25 @@ def _linear(equation, unknown):
         return None
     rest = sp.expand_mul(equation - coefficient * unknown)
     if rest.has(unknown):
-        rest = _simplify(rest)
-        if rest.has(unknown):
+        rest = _independent(rest, unknown)
+        if rest is None:
             return None
     return coefficient, rest
+
+
+def _independent(expression, unknown):
+    """``expression`` without ``unknown`` when it does not depend on it (its derivative
+    vanishes at random points: then it equals itself at unknown = 1), else None. Cheaper
+    than simplifying it, which on a quadrotor took minutes."""
+    derivative = _evaluate(sp.diff(expression, unknown))
+    finite = derivative[np.isfinite(derivative)]
+    if finite.size < _POINTS // 4 or np.abs(finite).max() > 1e-9:
+        return None
+    for value in (1, 2, sp.Rational(1, 3)):
+        candidate = expression.subs(unknown, value)
+        if not candidate.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+            return candidate
+    return None
 
 
 def _step_linear(state, tier):
