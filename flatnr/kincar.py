@@ -7,23 +7,20 @@ speed v [m/s] of the rear axle and the front-wheel steering angle δ [rad]:
 
 with the wheelbase l = 3 m (the example's ``wheelbase`` default). The flat output is the
 rear-axle position (x, y), as in the example. Φ is not declared: flatnr derives it
-(θ = atan2(ẏ, ẋ), v = |(ẋ, ẏ)|, δ from the curvature), extends v once and finds the
-chain order k = 0 with z = (x, y, θ, v) split into x_d = (x, y) and u_d = (θ, v), so
-every NR controller applies; the controls are u̇_d = (θ̇, v̇) (§III, §III-C). v is
-declared positive: the car drives forward (the example's ``dir = 'f'``).
+(θ = atan2(ẏ, ẋ), v = |(ẋ, ẏ)|, δ from the curvature; :mod:`flatnr.derivation`), extends
+v once and finds the chain order k = 0 with z = (x, y, θ, v) split into x_d = (x, y) and
+u_d = (θ, v), so every NR controller of §III applies; the controls are u̇_d = (θ̇, v̇)
+(§III, §III-C). v is declared positive: the car drives forward (the example's
+``dir = 'f'``), which picks the branch of Φ.
 """
 
 import sympy as sp
 
 from .model import FlatModel
-from .symbols import flat_output_derivatives
 
 x, y, theta, delta = sp.symbols("x y theta delta", real=True)
 v = sp.Symbol("v", positive=True)
 l = sp.Symbol("l", positive=True)  # noqa: E741 (the example's wheelbase)
-
-(y_1, y_2), (dy_1, dy_2), (ddy_1, ddy_2) = flat_output_derivatives(2, 2)
-_speed = sp.sqrt(dy_1**2 + dy_2**2)
 
 model = FlatModel(
     "kinematic car",
@@ -32,12 +29,5 @@ model = FlatModel(
     dynamics=(v * sp.cos(theta), v * sp.sin(theta), v / l * sp.tan(delta)),
     flat_output=(x, y),
     parameters={l: (3.0, "m")},
-    parametrisation={
-        x: y_1,
-        y: y_2,
-        theta: sp.atan2(dy_2, dy_1),
-        v: _speed,
-        delta: sp.atan(l * (dy_1 * ddy_2 - dy_2 * ddy_1) / _speed**3),
-    },
 )
 """The kinematic car, wheelbase l = 3 m (python-control's ``kincar``)."""

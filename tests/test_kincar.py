@@ -1,11 +1,14 @@
-"""The kinematic car (flatnr.kincar) against python-control's ``examples/kincar.py``.
+"""The kinematic car (flatnr.kincar, declared without Φ) against python-control's
+``examples/kincar.py`` and a Φ derived here by hand.
 
 The oracle is the example's flat system, written out below in numpy from the example
 (``_kincar_flat_forward``, ``_kincar_flat_reverse``, ``_kincar_update``; wheelbase 3 m,
 forward driving): its forward map gives the flat flag [y, ẏ, ÿ] from (x, u) with v̇ = 0,
 its reverse map (x, u) from the flag. Tracking is checked against the linear chain the
 flat output obeys under the "flat" law (§III), run by python-control, and against that
-chain's steady state on a circle, a closed form.
+chain's steady state on a circle, a closed form. The hand-written Φ below (heading the
+direction of ẏ, speed its length, tan δ = l θ̇ / v with θ̇ = ẏ × ÿ / v²) is compared with
+the one flatnr derives.
 """
 
 import json
@@ -21,8 +24,10 @@ import sympy as sp
 from numpy.testing import assert_allclose
 
 import flatnr
-from flatnr.kincar import model
+from flatnr import kincar
+from flatnr.symbols import flat_output_derivatives
 
+model = kincar.model
 WHEELBASE = 3.0
 ROOT = Path(__file__).resolve().parents[1]
 RADIUS, RATE = 20.0, 0.25
@@ -32,6 +37,14 @@ START = dict(x0=21.0, y0=0.0, theta0=1.6, v0=5.0)
 EULER = 5e-3
 """Relative offset of forward Euler at dt = 1 ms from the chain's exact steady error on the
 circle (first order in dt: 0.3 % here, a quarter of it at dt = 0.25 ms)."""
+
+
+def hand_parametrisation():
+    """Φ of the car by hand: every state and input in y = (x, y) and its derivatives."""
+    (y_1, y_2), (dy_1, dy_2), (ddy_1, ddy_2) = flat_output_derivatives(2, 2)
+    speed = sp.sqrt(dy_1**2 + dy_2**2)
+    return {kincar.x: y_1, kincar.y: y_2, kincar.theta: sp.atan2(dy_2, dy_1), kincar.v: speed,
+            kincar.delta: sp.atan(kincar.l * (dy_1 * ddy_2 - dy_2 * ddy_1) / speed**3)}
 
 
 def example_forward(x, u):
@@ -80,17 +93,28 @@ def test_declaration_and_chain():
     """v is extended once, δ not; k = 0 with z = (x, y, θ, v) = (x_d, u_d) split, so every
     NR controller applies; singular where v = 0."""
     chain = model.chain
-    assert model.parameters == {flatnr.kincar.l: (WHEELBASE, "m")}
-    assert chain.input_orders == {flatnr.kincar.v: 1, flatnr.kincar.delta: 2}
-    assert chain.k == 0 and chain.extension_orders == {flatnr.kincar.v: 1,
-                                                       flatnr.kincar.delta: 0}
+    assert model.parameters == {kincar.l: (WHEELBASE, "m")}
+    assert chain.input_orders == {kincar.v: 1, kincar.delta: 2}
+    assert chain.k == 0 and chain.extension_orders == {kincar.v: 1, kincar.delta: 0}
     assert [c.name for c in chain.z] == ["x", "y", "theta", "v"]
     assert chain.split and [c.name for c in chain.u_d] == ["theta", "v"]
     assert [c.name for c in chain.controls] == ["thetadot", "vdot"]
     assert {"flat", "direct", "direct+extra", "modified"} <= set(model.controllers.names)
     assert all(holds for _, _, holds, _ in chain.assumptions())
-    assert chain.singular_factors == (flatnr.kincar.v,)
+    assert chain.singular_factors == (kincar.v,)
     assert flatnr.alpha_threshold(0, 1.0) == 0.0
+
+
+def test_derived_phi_is_the_hand_phi():
+    """The Φ flatnr derives equals the hand-written one at random flat flags (y, ẏ, ÿ)."""
+    derived, hand = model.parametrisation, hand_parametrisation()
+    assert set(derived) == set(hand)
+    top = sum(flat_output_derivatives(2, 2), [])
+    rng = np.random.default_rng(4)
+    for symbol, expression in hand.items():
+        both = sp.lambdify([*top, kincar.l], [derived[symbol], expression], "numpy")
+        values = both(*rng.uniform(-4, 4, (len(top), 200)), WHEELBASE)
+        assert_allclose(*np.broadcast_arrays(*values), rtol=1e-12, atol=1e-12)
 
 
 def test_dynamics_are_the_examples():
