@@ -37,6 +37,8 @@ No maintained library derives HOCBFs on a flat chain symbolically; this module i
 written by hand.
 """
 
+import math
+
 import numpy as np
 import sympy as sp
 
@@ -169,7 +171,8 @@ class HalfPlane(Barrier):
 
     def __init__(self, normal, offset, *, gains=None):
         super().__init__(gains=gains)
-        if isinstance(normal, str) or not hasattr(normal, "__len__") or len(normal) == 0:
+        if isinstance(normal, str | dict | set | frozenset) or not hasattr(normal, "__len__") \
+                or len(normal) == 0:
             raise ParameterError("normal", f"give the normal's components, e.g. (1, 0), got "
                                            f"{normal!r}")
         self.normal = tuple(require_number(f"normal[{i}]", c, "give finite components",
@@ -208,17 +211,23 @@ class Disc(Barrier):
     Raises
     ------
     ParameterError
-        For a non-finite centre or a radius that is not a finite number > 0.
+        For a non-finite centre or a radius that is not a finite number > 0 (or whose
+        square overflows).
     """
 
     def __init__(self, centre, radius, *, gains=None):
         super().__init__(gains=gains)
-        if isinstance(centre, str) or not hasattr(centre, "__len__") or len(centre) == 0:
+        if isinstance(centre, str | dict | set | frozenset) or not hasattr(centre, "__len__") \
+                or len(centre) == 0:
             raise ParameterError("centre", f"give the centre's coordinates, e.g. (2, 2), got "
                                            f"{centre!r}")
         self.centre = tuple(require_number(f"centre[{i}]", c, "give finite coordinates [m]",
                                            positive=False) for i, c in enumerate(centre))
         self.radius = require_number("radius", radius, "give the radius [m] > 0")
+        for name, value in (("radius", self.radius), ("centre", max(map(abs, self.centre)))):
+            if not math.isfinite(value * value):
+                raise ParameterError(name, f"{value:g} m squared overflows h(y) = |y - centre|² "
+                                           f"- radius²; give a value below 1e154 m")
 
     def __repr__(self):
         return f"Disc(centre={self.centre}, radius={self.radius})"
@@ -235,6 +244,9 @@ class Disc(Barrier):
 def _barriers(barriers):
     if isinstance(barriers, Barrier):
         return (barriers,)
+    if isinstance(barriers, str | dict | set | frozenset):
+        raise ParameterError("barriers", f"give a Barrier or a sequence of them, got "
+                                         f"{barriers!r}")
     try:
         barriers = tuple(barriers)
     except TypeError:
@@ -244,6 +256,38 @@ def _barriers(barriers):
         raise ParameterError("barriers", f"give at least one flatnr.barriers.HalfPlane, Disc "
                                          f"or other Barrier, got {barriers!r}")
     return barriers
+
+
+def checked(barriers):
+    """``barriers`` as a tuple of :class:`Barrier` (one or a sequence of them).
+
+    Raises
+    ------
+    ParameterError
+        For anything else, including an empty sequence (pass None for no filter).
+    """
+    return _barriers(barriers)
+
+
+def check_start(model, barriers, z0):
+    """ParameterError naming ``barriers`` when the start z0 violates one: h(y(0)) < 0 (the
+    flat output starts on the unsafe side, where the filter cannot keep it safe)."""
+    for barrier in barriers:
+        h = float(sequence_values(model, barrier, z0)[0])
+        if not h >= 0:
+            start = ", ".join(f"{value:.6g}" for value in model.numeric.psi(
+                np.asarray(z0, dtype=float))[:model.chain.m])
+            raise ParameterError("barriers", f"the start y(0) = ({start}) violates {barrier!r}"
+                                             f" (h = {h:.6g} < 0); start on its safe side "
+                                             f"(the initial values) or move the barrier")
+
+
+def _floats(expression):
+    """``expression`` with every rational constant whose numerator or denominator would not
+    fit in a 64-bit integer as a float: numba types an integer literal as int64."""
+    large = {q: sp.Float(q) for q in expression.atoms(sp.Rational)
+             if max(abs(q.p), abs(q.q)) >= 2**62}
+    return expression.xreplace(large) if large else expression
 
 
 def _in_z(model, expression):
@@ -292,7 +336,7 @@ def filtered_law(model, barriers, controller="flat"):
     parameters: the argument of :meth:`flatnr.FlatModel.with_controller`.
     """
     chain = model.chain
-    return chain.extra_terms + chain.du_dnu * safe_nu_dot(model, barriers, controller)
+    return _floats(chain.extra_terms + chain.du_dnu * safe_nu_dot(model, barriers, controller))
 
 
 def filtered_name(controller="flat"):

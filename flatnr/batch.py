@@ -118,6 +118,9 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
     if "method" in initial:
         raise ParameterError("method", "simulate_batch runs the paper's forward Euler only; "
                                        "use flatnr.simulate for method='accurate'")
+    if "barriers" in initial:
+        raise ParameterError("barriers", "simulate_batch has no safety filter; use "
+                                         "flatnr.simulate(..., barriers=) for each run")
     values = {"alpha": alpha, "T": T, **initial}
     empty = [name for name, value in values.items() if np.size(value) == 0]
     if empty:
@@ -138,6 +141,8 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
                            positive=False)
     if after < 0:
         raise ParameterError("after", f"must be >= 0, got {after}")
+    if chunk is not None:
+        chunk_size(1, chunk)
     chain = model.chain
     runs = len(alpha)
     columns = [_values(value) for value in arrays.values()]
@@ -153,11 +158,15 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
     start = int(np.searchsorted(t, after))
     conditions = plants.conditions(model, dt, limits=limits, windup=windup, noise=noise,
                                    seed=seed, delay=delay, plant=plant)
+    plants.check_delay(conditions, steps, delay, dt)
     if isinstance(conditions.plant, plants.Plant):
         raise ParameterError("plant", "simulate_batch runs compiled plants only (a FlatModel); "
                                       "use flatnr.simulate for a flatnr.plants.Plant")
     seeds = None
     if conditions.active:
+        if np.ndim(conditions.seed) and np.shape(conditions.seed) != (runs,):
+            raise ParameterError("seed", f"give one seed or one per run ({runs}), got shape "
+                                         f"{np.shape(conditions.seed)}")
         if np.ndim(conditions.seed):
             seeds = np.array([plants.check_seed(value) for value in
                               np.broadcast_to(conditions.seed, runs)], dtype=np.int64)

@@ -24,7 +24,7 @@ from functools import cache
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import ParameterError, require_number
 
 STATE_NAMES = ("s_x", "s_y", "delta", "v", "psi", "psi_dot", "beta")
 """The components of the ST state, in CommonRoad's order."""
@@ -72,11 +72,15 @@ def controller_model():
     return bicycle.model.with_parameters(l=wheelbase())
 
 
-def _vector(name, value, size):
-    array = np.asarray(value, dtype=float)
-    if array.shape[:1] != (size,):
-        raise ParameterError(name, f"give {size} components (shape ({size},) or ({size}, N)), "
-                                   f"got shape {array.shape}")
+def _vector(name, value, size, columns=True):
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"give {size} numbers, got {value!r}") from None
+    if array.shape[:1] != (size,) or (not columns and array.ndim != 1):
+        shapes = f"shape ({size},) or ({size}, N)" if columns else f"shape ({size},)"
+        raise ParameterError(name, f"give {size} components ({shapes}), got shape "
+                                   f"{array.shape}")
     return array
 
 
@@ -98,7 +102,7 @@ def dynamics(t, x, u):
     """
     from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
 
-    x, u = _vector("x", x, 7), _vector("u", u, 2)
+    x, u = _vector("x", x, 7, columns=False), _vector("u", u, 2, columns=False)
     return np.array(vehicle_dynamics_st(list(x), list(u), parameters()), dtype=float)
 
 
@@ -129,7 +133,20 @@ def initial_state(p_x, p_y, theta, v, delta):
     Returns
     -------
     numpy.ndarray, shape (7,)
+
+    Raises
+    ------
+    ParameterError
+        For a value that is not a finite number, or δ outside the vehicle's steering range.
     """
+    p_x, p_y, theta, v = (require_number(name, value, "give a finite number", positive=False)
+                          for name, value in (("p_x", p_x), ("p_y", p_y), ("theta", theta),
+                                              ("v", v)))
+    low, high = limits()["delta"]
+    delta = require_number("delta", delta, "give the steering angle [rad]", positive=False)
+    if not low <= delta <= high:
+        raise ParameterError("delta", f"{delta:g} rad is outside the vehicle's steering range "
+                                      f"[{low:g}, {high:g}] rad; give a steering angle in it")
     length, l_r = wheelbase(), rear_length()
     beta = np.arctan(l_r * np.tan(delta) / length)
     speed = v / np.cos(beta)

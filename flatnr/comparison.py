@@ -22,6 +22,7 @@ the MPC and NMPC positions next to it (:func:`write`, :func:`recorded`,
 alternation in one process.
 """
 
+import inspect
 import itertools
 import json
 import math
@@ -202,9 +203,25 @@ def run(controller, task, *, limits=None, dt=CONTROL_PERIOD, fine_step=FINE_STEP
                                           f"{fine_step}")
     duration = task.duration if duration is None else require_number(
         "duration", duration, "give the run's length in s")
+    if duration < dt:
+        raise ParameterError("duration", f"duration = {duration:g} s is shorter than one "
+                                         f"control period dt = {dt:g} s; give duration >= dt")
     if isinstance(controller, str):
-        controller = baselines.get(controller)(task.model, task.reference, dt=dt,
-                                                limits=limits, **(gains or {}))
+        kind = baselines.get(controller)
+        gains = {} if gains is None else gains
+        if not isinstance(gains, dict):
+            raise ParameterError("gains", f"give a dict {{gain: value}}, got {gains!r}")
+        known = [name for name in inspect.signature(kind).parameters
+                 if name not in ("model", "reference", "dt", "limits")]
+        for name in gains:
+            if name not in known:
+                raise ParameterError("gains", f"{controller} has no gain {name!r}; use "
+                                              f"{', '.join(known)}")
+        controller = kind(task.model, task.reference, dt=dt, limits=limits, **gains)
+    elif not all(callable(getattr(controller, name, None)) for name in ("reset", "step")):
+        raise ParameterError("controller", f"give a name of {', '.join(baselines.BASELINES)} "
+                                           f"or an object with reset(state, t) and step(state, "
+                                           f"t), got {controller!r}")
     name = getattr(controller, "name", type(controller).__name__)
     field_function = plant_field(task.model)
     delta_limits = None if limits is None else limits.get("delta")
@@ -576,13 +593,18 @@ def write(rows, runs, output):
     output.parent.mkdir(parents=True, exist_ok=True)
     arrays = {key: result.states[::STORED_EVERY, :2].T.copy() for key, result in runs.items()}
     stored = trajectories_path(output)
-    temporary = stored.with_name(f".{stored.stem}.{os.getpid()}.tmp.npz")
-    np.savez_compressed(temporary, **arrays)
-    os.replace(temporary, stored)
-    temporary = output.with_name(f".{output.name}.{os.getpid()}.tmp")
-    temporary.write_text(json.dumps(document(rows), indent=1, allow_nan=False,
-                                    ensure_ascii=False) + "\n")
-    os.replace(temporary, output)
+    temporaries = (stored.with_name(f".{stored.stem}.{os.getpid()}.tmp.npz"),
+                   output.with_name(f".{output.name}.{os.getpid()}.tmp"))
+    try:
+        np.savez_compressed(temporaries[0], **arrays)
+        temporaries[1].write_text(json.dumps(document(rows), indent=1, allow_nan=False,
+                                             ensure_ascii=False) + "\n")
+    except BaseException:
+        for temporary in temporaries:
+            temporary.unlink(missing_ok=True)
+        raise
+    os.replace(temporaries[0], stored)
+    os.replace(temporaries[1], output)
     return output
 
 
@@ -673,6 +695,15 @@ def add_arguments(parser):
                              "comparison/results.json (and its trajectories)")
 
 
+def _check_output(output):
+    """ParameterError naming ``output`` unless the nearest existing folder above it is a
+    writable directory (checked before the runs, which take minutes)."""
+    existing = next(p for p in Path(os.path.abspath(output)).parents if p.exists())
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise ParameterError("output", f"cannot write {str(output)!r}: {str(existing)!r} is "
+                                       f"not a writable directory")
+
+
 def main(arguments):
     """Run the ``compare`` command on parsed ``arguments``; return the exit status.
 
@@ -696,9 +727,15 @@ def main(arguments):
         if arguments.record and arguments.output is not None:
             raise ParameterError("output", "not allowed with --record (which writes "
                                            "comparison/results.json); give one of them")
+        if arguments.record and (tasks is not None or controllers != list(CONTROLLERS)):
+            raise ParameterError("record", "writes the whole comparison the book shows; run it "
+                                           "without --tasks and --controllers, or write a "
+                                           "partial one with --output FILE")
         output = RECORDED if arguments.record else arguments.output
         if output is not None and (output.is_dir() or output.suffix != ".json"):
             raise ParameterError("output", f"{output} is not a .json file path; give one")
+        if output is not None:
+            _check_output(output)
         runs = {}
 
         def keep(row, result):
@@ -708,6 +745,13 @@ def main(arguments):
         rows = compare(tasks, controllers, progress=progress_bar, keep=keep)
     except ParameterError as error:
         raise CommandLineError(_parameter_message(error)) from None
+    if output is not None:
+        try:
+            write(rows, runs, output)
+        except OSError as error:
+            raise CommandLineError(f"argument {'--record' if arguments.record else '--output'}"
+                                   f": cannot write {str(output)!r}: "
+                                   f"{error.strerror or error}") from None
     if arguments.json:
         keys = ("task", "controller", "limits", "rms_error", "max_error", "step_us_mean",
                 "step_us_p99")
@@ -718,8 +762,7 @@ def main(arguments):
     else:
         print(table(rows))
     if output is not None:
-        print(f"wrote {write(rows, runs, output)} and {trajectories_path(output)}",
-              file=sys.stderr)
+        print(f"wrote {output} and {trajectories_path(output)}", file=sys.stderr)
     sys.stdout.flush()
     return 0
 

@@ -105,7 +105,12 @@ def crossing_frequencies(k, alpha, T, channel="input"):
     numpy.ndarray, shape (number of crossings,)
     """
     P, Q = quasi_polynomial(k, alpha, T, channel)
-    even = np.polysub(np.polymul(P, _reflected(P)), np.polymul(Q, _reflected(Q)))
+    with np.errstate(all="ignore"):
+        even = np.polysub(np.polymul(P, _reflected(P)), np.polymul(Q, _reflected(Q)))
+    if not np.all(np.isfinite(even)):
+        raise ParameterError("alpha", f"alpha = {alpha:g} with T = {T:g} s overflows the "
+                                      f"polynomial |P(iω)|² - |Q(iω)|² in floating point; "
+                                      f"give a smaller alpha T")
     in_u = even[::-2][::-1]
     in_u = np.trim_zeros(in_u, "f")
     roots = np.roots(in_u)
@@ -151,6 +156,9 @@ def delay_margin(k, alpha, T, channel="input"):
     """
     k, alpha, T = _arguments(k, alpha, T, channel)
     threshold = alpha_threshold(k, T)
+    if math.isinf(threshold):
+        raise ParameterError("k", f"the chain of order k = {k} is not stable without delay for "
+                                  f"any alpha (§III-A); there is no delay margin; use k <= 3")
     if not alpha > threshold:
         raise ParameterError("alpha", f"the chain of order k = {k} is not stable without delay "
                                       f"at alpha = {alpha:g} (it is for alpha > {threshold:g} "

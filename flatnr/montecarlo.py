@@ -18,6 +18,7 @@ ships it. On a cluster the documented engine is dask.distributed:
 ``distributed.Client(...).get_executor()``.
 """
 
+import inspect
 import math
 import pickle
 
@@ -124,7 +125,7 @@ def run_chunks(executor, function, model, reference, chunks, *extra):
     """
     if executor is None:
         return [function(model, reference, chunk, *extra) for chunk in chunks]
-    if not callable(getattr(executor, "map", None)):
+    if isinstance(executor, type) or not callable(getattr(executor, "map", None)):
         raise ParameterError("executor", f"give a concurrent.futures.Executor (e.g. "
                                          f"ProcessPoolExecutor(2) or a dask Client's "
                                          f"get_executor()), got {executor!r}")
@@ -149,6 +150,9 @@ def _bounds(name, spread, nominal, relative):
                                     positive=False) for value in spread)
         if low > high:
             raise ParameterError(name, f"low = {low} is above high = {high}; give (low, high)")
+        if not math.isfinite(high - low):
+            raise ParameterError(name, f"the range ({low:g}, {high:g}) is wider than the float "
+                                       f"range; give narrower bounds")
         return low, high
     width = require_number(name, spread, "give a spread >= 0 or a pair (low, high)",
                            positive=False)
@@ -159,6 +163,9 @@ def _bounds(name, spread, nominal, relative):
         raise ParameterError(name, "has no nominal value to spread around; give a pair "
                                    "(low, high)")
     half = abs(nominal) * width if relative else width
+    if not math.isfinite(2 * half):
+        raise ParameterError(name, f"the spread {spread!r} is wider than the float range; give "
+                                   f"a smaller one")
     return nominal - half, nominal + half
 
 
@@ -240,8 +247,8 @@ def _run_chunk(model, reference, chunk, alpha, T, dt, t_final, controller, after
             drawn = ", ".join([f"{name} = {value!r}" for name, value in
                                (parameters | initial).items()]
                               + [f"plant {name} = {value!r}" for name, value in plant.items()])
-            raise ParameterError(error.parameter, f"run {run} (drawn {drawn}): "
-                                 f"{str(error)[len(error.parameter) + 2:]}") from None
+            raise ParameterError(error.parameter, f"run {run}{f' (drawn {drawn})' * bool(drawn)}"
+                                 f": {str(error)[len(error.parameter) + 2:]}") from None
     return rows
 
 
@@ -339,6 +346,14 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         raise ParameterError("plant_parameters", "draws the parameters of a plant of the "
                                                  "model's own declaration; give it or plant=, "
                                                  "not both")
+    keywords = {initial_keyword(c) for c in model.chain.z}
+    allowed = set(inspect.signature(simulate).parameters) - set(
+        inspect.signature(monte_carlo).parameters) - {"initial"}
+    for name in options:
+        if name not in keywords | allowed:
+            raise ParameterError(name, f"neither a keyword of flatnr.simulate nor an initial "
+                                       f"state of the {model.name}; use "
+                                       f"{', '.join(sorted(allowed) + sorted(keywords))}")
     bounds = _draw_bounds(model, reference, parameters, initial, options)
     bounds |= _parameter_bounds(model, plant_parameters, PLANT_PREFIX)
     rng = np.random.default_rng(seed)

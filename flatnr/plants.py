@@ -82,7 +82,10 @@ class Plant:
                 raise ParameterError(name, f"give a function, got {value!r}")
         if self.dynamics is None:
             raise ParameterError("dynamics", "give f(t, x, u) -> dx/dt")
-        x0 = np.atleast_1d(np.asarray(self.x0, dtype=float))
+        try:
+            x0 = np.atleast_1d(np.asarray(self.x0, dtype=float))
+        except (TypeError, ValueError):
+            x0 = np.full((1, 1), math.nan)
         if x0.ndim != 1 or not np.all(np.isfinite(x0)):
             raise ParameterError("x0", f"give a finite 1-D initial state, got {self.x0!r}")
         object.__setattr__(self, "x0", x0)
@@ -124,8 +127,15 @@ def _pair(name, value):
     low, high = (-math.inf if value[0] is None else value[0],
                  math.inf if value[1] is None else value[1])
     for bound in (low, high):
-        if isinstance(bound, bool) or not isinstance(bound, int | float | np.number) \
-                or math.isnan(bound):
+        if isinstance(bound, bool) or not isinstance(bound, int | float | np.number):
+            raise ParameterError("limits", f"the limits of {name!r} must be numbers (or None "
+                                           f"for no bound), got {value!r}")
+        try:
+            number = float(bound)
+        except OverflowError:
+            raise ParameterError("limits", f"the limits of {name!r} are beyond the float range, "
+                                           f"got {value!r}; give None for no bound") from None
+        if math.isnan(number):
             raise ParameterError("limits", f"the limits of {name!r} must be numbers (or None "
                                            f"for no bound), got {value!r}")
     if not low < high:
@@ -221,6 +231,20 @@ def conditions(model, dt, *, limits=None, windup="none", noise=None, seed=None, 
                       delay=round(delay / dt), plant=plant, limited=limited)
 
 
+def check_delay(conditions, steps, delay, dt):
+    """ParameterError naming ``delay`` when the plant would never receive a computed input
+    (a delay of ``steps`` steps or more, the whole run) or when a delay > 0 rounds to no
+    step at all (less than half a step ``dt``)."""
+    if delay and not conditions.delay:
+        raise ParameterError("delay", f"delay = {delay:g} s is less than half an Euler step "
+                                      f"dt = {dt:g} s and would round to no delay; give 0 or "
+                                      f"a delay >= dt / 2")
+    if conditions.delay >= steps:
+        raise ParameterError("delay", f"delay = {delay:g} s is not shorter than the run "
+                                      f"(t_final = {steps * dt:g} s): the plant would never "
+                                      f"receive a computed input; give delay < t_final")
+
+
 def saturated_seconds(conditions, counts, dt):
     """``{limited name: time [s] saturated}`` from the step counts of the loop."""
     return {name: counts[..., index] * dt for name, index in conditions.limited.items()}
@@ -271,8 +295,16 @@ def python_loop(model, controller, conditions, z0, r_ahead, alpha, T, dt, seed):
             break
         rates = parts["extension"](*seen, *e, *controls, *p)
         with np.errstate(all="ignore"):
-            x = x + dt * np.asarray(plant.dynamics(n * dt, x, np.asarray(actuate(
-                np.array(received)), dtype=float)), dtype=float)
+            returned = plant.dynamics(n * dt, x, np.asarray(actuate(np.array(received)),
+                                                             dtype=float))
+            try:
+                rate = np.asarray(returned, dtype=float)
+            except (TypeError, ValueError):
+                rate = None
+            if returned is None or rate is None or rate.shape != x.shape:
+                raise ParameterError("dynamics", f"f(t, x, u) must return dx/dt of the "
+                                                 f"plant's shape {x.shape}, got {returned!r}")
+            x = x + dt * rate
         for j, k in enumerate(extension):
             value = e[j] + dt * rates[j]
             if k is not None and conditions.windup == 1:

@@ -471,6 +471,9 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
         What the controller drives: a FlatModel with the model's states and inputs (e.g.
         ``flatnr.bicycle.model.with_parameters(l=2.4)``; compiled), or a Plant with any
         f(t, x, u) and maps (a Python loop, slow but the same scheme).
+    barriers : flatnr.barriers.Barrier or sequence of them, optional
+        The HOCBF safety filter on the flat output (:mod:`flatnr.barriers`); the start
+        must satisfy every h(y(0)) >= 0.
     **initial : float
         Initial values by the name of a component of z without "_" and with suffix 0
         (``px0, py0, theta0, v0, delta0, a0``); defaults: the reference's start for the
@@ -496,10 +499,10 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
     if np.ndim(alpha) or np.ndim(T):
         raise ParameterError("alpha" if np.ndim(alpha) else "T",
                              "must be a number; use simulate_batch for many values")
-    if barriers:
+    if barriers is not None:
         from . import barriers as safety
 
-        barriers = tuple(barriers) if isinstance(barriers, list | tuple) else (barriers,)
+        barriers = safety.checked(barriers)
         model = safety.filtered_model(paper.get_model(model), barriers, controller)
         controller = safety.filtered_name(controller)
     model, reference, (alpha,), (T,), dt, t_final = arguments(model, reference, alpha, T, dt,
@@ -517,6 +520,9 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
                                        "method='euler'")
     z0 = _initial_state(model, reference, initial)
     steps = _steps(t_final, dt, len(z0))
+    plants.check_delay(conditions, steps, delay, dt)
+    if barriers is not None:
+        safety.check_start(model, barriers, z0)
     extra = {}
     if conditions.active:
         z, crossings, extra = _real(model, controller, reference, z0, alpha, T, dt, steps,

@@ -83,6 +83,18 @@ def check_limits(limits):
     return checked
 
 
+def check_reference(reference, m):
+    """``reference`` if it is a :class:`flatnr.Reference` of ``m`` components, else
+    ParameterError naming ``reference``."""
+    from ..references import Reference
+
+    if not isinstance(reference, Reference) or reference.m != m:
+        raise ParameterError("reference", f"give a flatnr.Reference with {m} components (the "
+                                          f"flat output), e.g. flatnr.get_reference('sine'), "
+                                          f"got {reference!r}")
+    return reference
+
+
 def clip(value, limits, name):
     """``value`` clipped to ``limits[name]`` (unchanged without that limit)."""
     if limits is None or name not in limits:
@@ -114,6 +126,7 @@ class FlatReference:
 
     def __init__(self, model, reference):
         chain = model.chain
+        check_reference(reference, chain.m)
         if reference.m != chain.m:
             raise ParameterError("reference", f"give a reference with {chain.m} components "
                                               f"(the flat output), got {reference.m}")

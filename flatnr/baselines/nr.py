@@ -18,8 +18,8 @@ import math
 import numpy as np
 import sympy as sp
 
-from ..errors import require_number
-from .loops import check_limits, check_model, check_period
+from ..errors import ParameterError, require_number
+from .loops import check_limits, check_model, check_period, check_reference
 
 ALPHA = 30.0
 """α [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning tasks (the paper's is 30)."""
@@ -76,9 +76,13 @@ class NewtonRaphson:
                  controller="flat"):
         self.model = check_model(model)
         self.dt, self.limits = check_period(dt), check_limits(limits)
-        self.reference = reference
+        self.reference = check_reference(reference, model.chain.m)
         self.alpha = require_number("alpha", alpha, "the speedup must be positive")
         self.T = require_number("T", T, "the prediction horizon must be positive")
+        if not self.dt < self.T:
+            raise ParameterError("dt", f"the control period dt = {self.dt:g} s must be "
+                                       f"shorter than the prediction horizon T = {self.T:g} s; "
+                                       f"reduce dt")
         self.controller = model.controllers.check(controller)
         self._law = scalar_law(model, controller)
         self._position = reference.position
