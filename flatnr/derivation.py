@@ -51,7 +51,7 @@ _POINTS = 200
 """Random points of the numeric checks (identically zero, assumptions of a branch)."""
 _SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
-_DOTS = {1: "\u0307", 2: "\u0308"}
+_DOTS = {1: "\u1e8f", 2: "\u00ff"}
 _NAME = re.compile(r"y_(\d+)(?:\^\((\d+)\))?")
 
 
@@ -60,7 +60,7 @@ def _show_name(match):
     if order == 0:
         return f"y{index}"
     if order in _DOTS:
-        return f"y{_DOTS[order]}{index}"
+        return f"{_DOTS[order]}{index}"
     return f"y{index}⁽{str(order).translate(_SUPERSCRIPTS)}⁾"
 
 
@@ -77,21 +77,6 @@ def _simplify(expression):
         return expression
     expression = sp.simplify(expression)
     return sp.expand_trig(expression) if expression.has(sp.sin, sp.cos, sp.tan) else expression
-
-
-def _reduce(polynomial, angle):
-    """``polynomial`` with the powers of sin q above 1 replaced through sin² q = 1 - cos² q:
-    a normal form modulo the Pythagorean identity."""
-    sine, cosine = sp.sin(angle), sp.cos(angle)
-    polynomial = sp.expand(polynomial)
-    if not polynomial.has(sine):
-        return polynomial
-    try:
-        terms = sp.Poly(polynomial, sine).terms()
-    except sp.PolynomialError:
-        return polynomial
-    return sp.expand(sp.Add(*[coefficient * sine ** (power % 2) * (1 - cosine**2) ** (power // 2)
-                              for (power,), coefficient in terms]))
 
 
 def _random_values(symbols, rng):
@@ -392,42 +377,69 @@ def _polar_branches(state, indices, angle, radius, solution, target):
     return branches
 
 
-def _homogeneous(polynomial, angle, state):
-    """(a, b) when ``polynomial = a cos q + b sin q`` with a, b determined, else None."""
-    cosine, sine = sp.cos(angle), sp.sin(angle)
+def _homogenised(polynomial, cosine, sine):
+    """``polynomial`` in (cos q, sin q) made homogeneous with cos² q + sin² q = 1 (None
+    when its degrees do not share a parity)."""
     try:
         poly = sp.Poly(polynomial, cosine, sine)
+    except sp.PolynomialError:
+        return None
+    degree = poly.total_degree()
+    terms = []
+    for (i, j), coefficient in poly.terms():
+        if (degree - i - j) % 2:
+            return None
+        terms.append(coefficient * cosine**i * sine**j
+                     * (cosine**2 + sine**2) ** ((degree - i - j) // 2))
+    return sp.Add(*terms)
+
+
+def _linear_form(expression, cosine, sine, state):
+    """(a, b) when ``expression = a cos q + b sin q`` with a, b determined, else None."""
+    try:
+        poly = sp.Poly(expression, cosine, sine)
     except sp.PolynomialError:
         return None
     if any(sum(monomial) != 1 for monomial in poly.monoms()):
         return None
     a, b = poly.coeff_monomial(cosine), poly.coeff_monomial(sine)
-    if state.unknowns_of(a) or state.unknowns_of(b) or a.has(angle) or b.has(angle):
+    if state.unknowns_of(a) or state.unknowns_of(b):
         return None
     return a, b
 
 
 def _step_tan(state):
-    """``(a cos q + b sin q) / (p cos q + r sin q) + … = 0``, q the only unknown: the
-    branch on which the denominator is positive (for ``tan q = Y``, -π/2 < q < π/2)."""
+    """An equation in one unknown angle q that reads (a cos q + b sin q) / (p cos q + r sin q)
+    = 0 once made homogeneous: q on the branch where the denominator is positive (for
+    ``tan q = Y``, the principal branch -π/2 < q < π/2)."""
+    cosine, sine = sp.Dummy("c"), sp.Dummy("s")
     for index, equation in enumerate(state.equations):
         unknowns = state.unknowns_of(equation)
         if len(unknowns) != 1:
             continue
         (angle,) = unknowns
-        numerator, denominator = sp.fraction(sp.together(
-            equation.replace(sp.tan, lambda q: sp.sin(q) / sp.cos(q))))
-        found = _homogeneous(_reduce(numerator, angle), angle, state)
+        rational = sp.together(equation.replace(sp.tan, lambda q: sp.sin(q) / sp.cos(q)))
+        rational = rational.xreplace({sp.cos(angle): cosine, sp.sin(angle): sine})
+        if rational.has(angle):
+            continue
+        numerator, denominator = (_homogenised(sp.expand(part), cosine, sine)
+                                  for part in sp.fraction(rational))
+        if numerator is None or denominator is None:
+            continue
+        numerator, denominator = sp.fraction(sp.factor(numerator / denominator))
+        found = _linear_form(sp.expand(numerator), cosine, sine, state)
         if found is None:
             continue
         a, b = found
-        for factor in sp.Mul.make_args(sp.factor(denominator)):
-            base = factor.base if factor.is_Pow and factor.exp.is_odd else factor
-            divisor = _homogeneous(base, angle, state)
-            if divisor is None or state.vanishes(b * divisor[0] - a * divisor[1]):
+        for factor in sp.Mul.make_args(denominator):
+            base, power = factor.as_base_exp()
+            divisor = _linear_form(sp.expand(base), cosine, sine, state)
+            if divisor is None or not (power.is_integer and power.is_odd):
                 continue
             p, r = divisor
-            if (p, r) == (1, 0):
+            if state.vanishes(p * b - r * a):
+                continue
+            if r == 0 and p.is_positive:
                 value = sp.atan(_simplify(-a / b))
             else:
                 scale = _simplify(p * b - r * a)
