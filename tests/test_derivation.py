@@ -179,7 +179,8 @@ def residual(declaration, phi, parameters, values):
 
 TRAILER_LIMIT = pytest.mark.skip(
     reason="flatnr.derivation solves the trailer to level 2 (θ₁ polar, θ tan) but sympy.simplify "
-           "does not finish at level 3 once cos θ of θ's atan2 value is substituted; not solved yet")
+           "does not finish at level 3 once cos θ of θ's atan2 value is substituted; "
+           "not solved yet")
 
 
 def trailer(speed):
