@@ -1,0 +1,65 @@
+"""A unicycle towing an on-axle trailer, as a flat model.
+
+The tractor (x, y, θ) is a unicycle (ẋ = v cos θ, ẏ = v sin θ, θ̇ = ω); the trailer's
+axle, at the distance d behind the hitch on the tractor's axle, has heading θ₁ with
+θ̇₁ = (v/d) sin(θ - θ₁) (Rouchon, Fliess, Lévine & Martin, "Flatness, motion planning and
+trailer systems", CDC 1993; python-control's ``examples/kincar-flatsys.py`` treats the
+tractor alone). The trailer's axle (x - d cos θ₁, y - d sin θ₁) is a flat output.
+
+Declared with the tractor's inputs (v, ω) the orders of Φ of the inputs are 2 and 3,
+which sum to 5 for 4 states: no dynamic extension fits §III-C's construction
+(:func:`with_tractor_inputs` raises). With the trailer's speed v₁ = v cos(θ - θ₁) as
+input instead (a static change of inputs, invertible off the jackknife |θ - θ₁| = π/2)
+the orders are 1 and 3: v₁ is extended twice, k = 1 (:data:`model`).
+"""
+
+import sympy as sp
+
+from .model import FlatModel
+from .symbols import chain_derivative, flat_output_derivatives
+
+x, y, theta, theta_1, omega = sp.symbols("x y theta theta_1 omega", real=True)
+v, v_1 = sp.symbols("v v_1", positive=True)
+d = sp.Symbol("d", positive=True)
+PARAMETERS = {d: (1.0, "m")}
+"""The hitch length d [m]."""
+FLAT_OUTPUT = [x - d * sp.cos(theta_1), y - d * sp.sin(theta_1)]
+"""The trailer's axle [m]."""
+(Y1, Y2), (D1, D2), (DD1, DD2) = flat_output_derivatives(2, 2)
+
+
+def dynamics(speed):
+    """``f(x, u)`` with the tractor's speed v [m/s] given as an expression."""
+    return [speed * sp.cos(theta), speed * sp.sin(theta), omega,
+            speed / d * sp.sin(theta - theta_1)]
+
+
+def _parametrisation(speed_input):
+    """Φ by hand (until flatnr's derivation lands), the speed input's row per input."""
+    speed = sp.sqrt(D1**2 + D2**2)
+    turn = (D1 * DD2 - D2 * DD1) / speed**2
+    heading = sp.atan2(D2, D1) + sp.atan(d * turn / speed)
+    rows = {v_1: speed, v: sp.sqrt(speed**2 + (d * turn) ** 2)}
+    return {x: Y1 + d * D1 / speed, y: Y2 + d * D2 / speed, theta: heading,
+            theta_1: sp.atan2(D2, D1), omega: chain_derivative(heading, 2),
+            speed_input: rows[speed_input]}
+
+
+model = FlatModel("unicycle with trailer", states=[x, y, theta, theta_1], inputs=[v_1, omega],
+                  dynamics=dynamics(v_1 / sp.cos(theta - theta_1)), flat_output=FLAT_OUTPUT,
+                  parametrisation=_parametrisation(v_1), parameters=PARAMETERS)
+"""Inputs: the trailer's speed v₁ [m/s] and the tractor's turn rate ω [rad/s]."""
+
+
+def with_tractor_inputs():
+    """The declaration with the tractor's inputs (v, ω), which no extension fits.
+
+    Raises
+    ------
+    ParameterError
+        Always, naming ``inputs``: the orders of Φ of (v, ω) are 2 and 3, which sum to 5,
+        but there are 4 states (Assumption 4 of §III-C).
+    """
+    return FlatModel("unicycle with trailer (v, omega)", states=model.states,
+                     inputs=[v, omega], dynamics=dynamics(v), flat_output=FLAT_OUTPUT,
+                     parametrisation=_parametrisation(v), parameters=PARAMETERS)
