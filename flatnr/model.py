@@ -222,12 +222,15 @@ class FlatModel:
         n, total = len(self.states), sum(orders.values())
         if n != total:
             listed = ", ".join(f"{u.name}: {o}" for u, o in orders.items())
+            count = abs(n - total)
+            difference = (f"{count} component{'s' * (count > 1)} "
+                          f"{'fewer' if total > n else 'more'}")
             raise ParameterError(
                 "inputs",
                 f"no dynamic extension of the inputs fits §III-C's construction for the "
                 f"{self.name}: Φ of the inputs uses y up to the orders {listed}, which sum to "
                 f"{total}, but there are n = {n} states; z = (x, u, u̇, …) then has "
-                f"{total - n:+d} components more than w = (ỹ, ν) whatever k, and Assumption 4 "
+                f"{difference} than w = (ỹ, ν) whatever k, and Assumption 4 "
                 f"(z and w of the same dimension, ∂Φ/∂w invertible) cannot hold. Declare inputs "
                 f"whose orders sum to n (a static change of inputs, e.g. one that Φ gives from "
                 f"lower derivatives)")

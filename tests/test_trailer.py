@@ -80,6 +80,10 @@ def test_tractor_inputs_fit_no_extension():
                                              r"n = 4 states") as caught:
         trailer.with_tractor_inputs()
     assert caught.value.parameter == "inputs"
+    # by hand: extending v e_v = k + 2 - 2 and ω e_ω = k + 2 - 3 times, z has 4 + e_v + e_ω
+    # components and w = (ỹ, ν) has 2 (k + 2), one more, for every k >= 1
+    assert all(2 * (k + 2) - (4 + k + (k - 1)) == 1 for k in range(1, 6))
+    assert "then has 1 component fewer than w" in str(caught.value)
 
 
 def test_trailer_speed_is_extended_twice_and_splits():
