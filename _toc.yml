@@ -18,6 +18,10 @@ parts:
     chapters:
       - file: notebooks/10_sweeps
       - file: notebooks/11_performance
+  - caption: Your own flat system
+    chapters:
+      - file: notebooks/13_pvtol
+      - file: notebooks/14_trailer
   - caption: Real conditions
     chapters:
       - file: notebooks/16_real_conditions

@@ -45,8 +45,19 @@ def _parametrisation(speed_input):
             speed_input: rows[speed_input]}
 
 
+def trailer_speed_dynamics():
+    """``f(x, u)`` with the trailer's speed v₁ = v cos(θ - θ₁) [m/s] as input: the tractor
+    moves with the trailer's velocity v₁ (cos θ₁, sin θ₁) plus the hitch's rotation
+    d θ̇₁ (-sin θ₁, cos θ₁), θ̇₁ = (v₁/d) tan(θ - θ₁) (the same vector field as
+    :func:`dynamics` at v = v₁ / cos(θ - θ₁), in a form whose derivatives need no
+    trigonometric simplification)."""
+    turn = sp.tan(theta - theta_1)
+    return [v_1 * (sp.cos(theta_1) - turn * sp.sin(theta_1)),
+            v_1 * (sp.sin(theta_1) + turn * sp.cos(theta_1)), omega, v_1 / d * turn]
+
+
 model = FlatModel("unicycle with trailer", states=[x, y, theta, theta_1], inputs=[v_1, omega],
-                  dynamics=dynamics(v_1 / sp.cos(theta - theta_1)), flat_output=FLAT_OUTPUT,
+                  dynamics=trailer_speed_dynamics(), flat_output=FLAT_OUTPUT,
                   parametrisation=_parametrisation(v_1), parameters=PARAMETERS)
 """Inputs: the trailer's speed v₁ [m/s] and the tractor's turn rate ω [rad/s]."""
 
