@@ -50,7 +50,12 @@ FLAT_OUTPUT = [x - EPSILON * sp.sin(theta), y + EPSILON * sp.cos(theta)]
 
 
 def _parametrisation(thrust_input):
-    """Φ by hand (until flatnr's derivation lands), the thrust input's row per input."""
+    """Φ by hand, with the thrust input's row for ``thrust_input`` (f or F₂).
+
+    flatnr's derivation finds the same Φ for (F₁, f) but takes about 90 s of CPU on an empty
+    cache, and for (F₁, F₂) it stops at the two branches of θ before the count of
+    :func:`with_python_control_inputs`; so Φ is given.
+    """
     thrust = sp.sqrt(DD1**2 + (DD2 + g) ** 2)
     sine, cosine = -DD1 / thrust, (DD2 + g) / thrust
     rate = (DD1 * DDD2 - (DD2 + g) * DDD1) / thrust**2
@@ -65,7 +70,7 @@ model = FlatModel("planar quadrotor", states=[x, y, theta, xdot, ydot, thetadot]
                   inputs=[F_1, f], dynamics=dynamics(m * (f + EPSILON * thetadot**2)),
                   flat_output=FLAT_OUTPUT, parametrisation=_parametrisation(f),
                   parameters=PARAMETERS)
-"""Inputs F₁ [N] and f = F₂/m - ε θ̇² [m/s²]; flatnr derives Φ."""
+"""Inputs F₁ [N] and f = F₂/m - ε θ̇² [m/s²]."""
 
 
 def with_python_control_inputs():

@@ -25,7 +25,6 @@ PARAMETERS = {d: (1.0, "m")}
 """The hitch length d [m]."""
 FLAT_OUTPUT = [x - d * sp.cos(theta_1), y - d * sp.sin(theta_1)]
 """The trailer's axle [m]."""
-(Y1, Y2), (D1, D2), (DD1, DD2) = flat_output_derivatives(2, 2)
 
 
 def dynamics(speed):
@@ -34,15 +33,16 @@ def dynamics(speed):
             speed / d * sp.sin(theta - theta_1)]
 
 
-def _parametrisation(speed_input):
-    """Φ by hand (until flatnr's derivation lands), the speed input's row per input."""
-    speed = sp.sqrt(D1**2 + D2**2)
-    turn = (D1 * DD2 - D2 * DD1) / speed**2
-    heading = sp.atan2(D2, D1) + sp.atan(d * turn / speed)
-    rows = {v_1: speed, v: sp.sqrt(speed**2 + (d * turn) ** 2)}
-    return {x: Y1 + d * D1 / speed, y: Y2 + d * D2 / speed, theta: heading,
-            theta_1: sp.atan2(D2, D1), omega: chain_derivative(heading, 2),
-            speed_input: rows[speed_input]}
+def _tractor_parametrisation():
+    """Φ of the (v, ω) declaration, by hand: the trailer moves along θ₁ at v₁ = |ẏ| and
+    turns at θ̇₁; tan(θ - θ₁) = d θ̇₁ / v₁ and v = sqrt(v₁² + d² θ̇₁²)."""
+    (y1, y2), (d1, d2), (dd1, dd2) = flat_output_derivatives(2, 2)
+    speed = sp.sqrt(d1**2 + d2**2)
+    turn = (d1 * dd2 - d2 * dd1) / speed**2
+    heading = sp.atan2(d2, d1) + sp.atan(d * turn / speed)
+    return {x: y1 + d * d1 / speed, y: y2 + d * d2 / speed, theta: heading,
+            theta_1: sp.atan2(d2, d1), v: sp.sqrt(speed**2 + (d * turn) ** 2),
+            omega: chain_derivative(heading, 2)}
 
 
 def trailer_speed_dynamics():
@@ -58,8 +58,9 @@ def trailer_speed_dynamics():
 
 model = FlatModel("unicycle with trailer", states=[x, y, theta, theta_1], inputs=[v_1, omega],
                   dynamics=trailer_speed_dynamics(), flat_output=FLAT_OUTPUT,
-                  parametrisation=_parametrisation(v_1), parameters=PARAMETERS)
-"""Inputs: the trailer's speed v₁ [m/s] and the tractor's turn rate ω [rad/s]."""
+                  parameters=PARAMETERS)
+"""Inputs: the trailer's speed v₁ [m/s] and the tractor's turn rate ω [rad/s]; flatnr
+derives Φ."""
 
 
 def with_tractor_inputs():
@@ -70,7 +71,9 @@ def with_tractor_inputs():
     ParameterError
         Always, naming ``inputs``: the orders of Φ of (v, ω) are 2 and 3, which sum to 5,
         but there are 4 states (Assumption 4 of §III-C).
+
+    Φ is given here: flatnr's derivation does not finish within minutes for these inputs.
     """
     return FlatModel("unicycle with trailer (v, omega)", states=model.states,
                      inputs=[v, omega], dynamics=dynamics(v), flat_output=FLAT_OUTPUT,
-                     parametrisation=_parametrisation(v), parameters=PARAMETERS)
+                     parametrisation=_tractor_parametrisation(), parameters=PARAMETERS)

@@ -66,13 +66,16 @@ def _geometric_phi(w):
                      (d1 * dd1 + d2 * dd2) / speed])
 
 
-def test_phi_is_the_hitch_geometry():
+def test_derived_phi_is_the_hitch_geometry():
     model = trailer.model
     assert [c.name for c in model.chain.w] == ["y_1", "y_2", "y_1^(1)", "y_2^(1)", "y_1^(2)",
                                                "y_2^(2)"]
     assert [c.name for c in model.chain.z] == ["x", "y", "theta", "theta_1", "v_1", "v_1dot"]
     w = model.random_flat_states(30, seed=2)
-    assert_allclose(model.numeric.phi(w), _geometric_phi(w), rtol=1e-9, atol=1e-9)
+    derived, geometric = model.numeric.phi(w), _geometric_phi(w)
+    turns = np.round((derived[2] - geometric[2]) / (2 * np.pi))      # θ is found mod 2π
+    geometric[2] += 2 * np.pi * turns
+    assert_allclose(derived, geometric, rtol=1e-9, atol=1e-9)
 
 
 def test_tractor_inputs_fit_no_extension():
