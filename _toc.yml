@@ -22,6 +22,8 @@ parts:
     chapters:
       - file: notebooks/15_own_system
       - file: notebooks/12_kinematic_car
+      - file: notebooks/13_pvtol
+      - file: notebooks/14_trailer
   - caption: Real conditions
     chapters:
       - file: notebooks/16_real_conditions
