@@ -298,7 +298,7 @@ def metrics(result):
     Returns
     -------
     dict
-        ``rms_error``, ``max_error`` [m]: of |r(t) - p(t)| at the control instants from the
+        ``rms_error``, ``max_error`` [m]: of ``|r(t) - p(t)|`` at the control instants from the
         transient on; ``rms_heading_error`` [rad]: of wrap(θ - θ_r(t)), θ_r from flatness;
         ``rms_acceleration`` [m/s²], ``rms_steering_rate`` [rad/s]: of the applied inputs
         (the control effort); ``violations``: the fraction of control periods in which the
@@ -555,7 +555,7 @@ def side_by_side(task="lane-change", controllers=("nr", "mpc"), *, steps=300, re
 
 
 def document(rows):
-    """The JSON document of a recording: ``machine`` (:func:`flatnr.bench.machine`, with the
+    """The JSON document of a recording: ``machine`` (``flatnr.bench.machine``, with the
     date), the loop's settings, the default gains (:func:`chosen_gains`) and the ``rows``
     of :func:`compare` (non-finite numbers as null)."""
     from .bench import machine
@@ -580,7 +580,7 @@ def trajectory_key(task, controller, limited):
 
 def write(rows, runs, output):
     """Write a recording: :func:`document` of ``rows`` as JSON to ``output``, and the
-    positions (p_x, p_y) [m] every :data:`STORED_EVERY` control instants of ``runs``
+    positions (p_x, p_y) [m] every ``STORED_EVERY`` control instants of ``runs``
     (key → :class:`Run`) as compressed arrays of shape (2, count) next to it
     (:func:`trajectories_path`). Both are written to a temporary file and renamed.
 

@@ -357,7 +357,7 @@ def _model_source(model, controller):
 
 def kernel_source(model, controller):
     """The generated module of ``model`` under ``controller``: the parts of
-    :func:`_model_source`, ``euler`` and ``batch``."""
+    ``_model_source``, ``euler`` and ``batch``."""
     return (_HEADER.format(what=f"the {model.name} under the {controller!r} controller")
             + _model_source(model, controller) + _euler_source(model) + _BATCH)
 

@@ -1,10 +1,10 @@
 """Monte-Carlo studies of one closed loop: drawn parameters and initial states, on any executor.
 
-:func:`monte_carlo` draws the parameters of the model (controller and plant together), of
+:func:`flatnr.monte_carlo` draws the parameters of the model (controller and plant together), of
 the plant alone (the controller keeps the nominal model: a model mismatch) and the initial
 states. It draws every variation up front from ``numpy.random.default_rng(seed)``,
 runs :func:`flatnr.simulate` once per draw (serially, or in chunks on any
-:class:`concurrent.futures.Executor`) and returns a tidy :class:`pandas.DataFrame`: one
+``concurrent.futures.Executor``) and returns a tidy ``pandas.DataFrame``: one
 row per run with the drawn values and the tracking metrics of §V (final error, maximum and
 RMS error after a window, whether the run stopped). :func:`run_chunks` is the part that
 sends chunks of runs to an executor; :func:`flatnr.simulate_batch` uses it too.
@@ -33,7 +33,7 @@ from .simulation import _initial_state, arguments, simulate
 CHUNKS = 16
 """Without ``chunk``, the runs are split into about this many chunks."""
 METRICS = ("final_error", "max_error", "rms_error", "diverged", "failure_time", "failure")
-"""The columns of :func:`monte_carlo`'s table after the drawn values."""
+"""The columns of :func:`flatnr.monte_carlo`'s table after the drawn values."""
 PLANT_PREFIX = "plant_"
 """The columns of the plant's drawn parameters are this prefix and the parameter's name."""
 _REBUILT = {}
@@ -293,7 +293,7 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         threads make forking unsafe), or on a cluster dask.distributed,
         ``distributed.Client(...).get_executor()``, whose workers need ``FLATNR_CACHE``.
     chunk : int, optional
-        Runs per chunk (default: the runs in about :data:`CHUNKS` chunks).
+        Runs per chunk (default: the runs in about ``CHUNKS`` chunks).
     **options
         Passed to every :func:`flatnr.simulate` call: fixed initial values (``v0=2.0``),
         ``method``, and the rest of its keywords. With ``noise`` among them each run gets

@@ -109,7 +109,7 @@ class Simulation:
         samples (the Euler map steps across the singular set in the paper's transients).
     applied : numpy.ndarray, shape (N, len(input_names)), or None
         Under real conditions, the inputs the plant received (clipped, delayed); then
-        also :attr:`inputs`. None for the paper's loop.
+        also ``inputs``. None for the paper's loop.
     saturated : dict of str to float
         Time [s] spent saturated per limited name (steps with a clipped input or state,
         times dt).
@@ -463,7 +463,7 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
         (the plant keeps the true state).
     seed : int, optional
         The noise's seed in [0, 2**32) (numba's generator in the compiled core, bit for bit
-        reproducible); drawn at random when not given (then :attr:`Simulation.seed`).
+        reproducible); drawn at random when not given (then ``Simulation.seed``).
     delay : float
         Actuation delay [s], rounded to the nearest whole number of steps dt: the plant
         receives the input computed that long before (the first input until then).

@@ -1,7 +1,7 @@
 """The tracking tasks of the comparison: references for the bicycle's rear axle, each with a
 duration, an initial state, a transient window and the actuator limits of its limited run.
 
-Scored tasks (:data:`TASKS`, by name):
+Scored tasks (``TASKS``, by name):
 
 * "sine", "spiral": the paper's references of §V (:func:`flatnr.sine`,
   :func:`flatnr.spiral`) from the paper's starts with θ0 = π/2, v0 = 1 m/s, δ0 = 0, wheelbase
@@ -22,7 +22,7 @@ Scored tasks (:data:`TASKS`, by name):
   (the fast one's a_r reaches 3.2 m/s², beyond the 3 m/s² of :data:`LIMITS`).
 
 Every task is run without limits and with :data:`LIMITS` (the Stanley course with its
-own steering limit of 30°, which :data:`LIMITS` has too). :data:`TUNING` are the two
+own steering limit of 30°, which :data:`LIMITS` has too). ``TUNING`` are the two
 unscored tasks the gains are chosen on (:func:`flatnr.comparison.tune`): a circle and a
 lane change at 15 m/s.
 """

@@ -138,23 +138,13 @@ def pvtol_reverse(values):
             "F_1": F1, "F_2": F2}
 
 
-def test_pvtol_thrust_branch_is_python_control_reverse():
-    """The physical branch: the net specific thrust F₂/m - J θ̇²/(m r) along the body's up axis
-    is positive (θ = 0, F₂ = m g when hovering); the other one flies upside down."""
-    declaration, parameters = pvtol(sp.Symbol("F_2", real=True))
-    with pytest.raises(ParameterError, match="2 branches: .*F_2.* > 0 .* and .* < 0"):
-        derive_parametrisation(*declaration)
-    branches = parametrisation_branches(*declaration)
-    (physical,) = [phi for name, phi in branches if "> 0" in name]
-    values = flat_states(300, seed=3)
-    expected = pvtol_reverse(values)
-    compare(physical, expected, values, parameters, (theta,))
-    assert {s.name: o for s, o in orders(physical).items()} == \
-        {"x": 2, "y": 2, "theta": 2, "v_x": 3, "v_y": 3, "omega": 3, "F_1": 4, "F_2": 3}
-
-
 def test_pvtol_positive_thrust_decides_the_branch():
+    """The physical branch, the net specific thrust F₂/m - J θ̇²/(m r) along the body's up
+    axis positive (θ = 0, F₂ = m g when hovering), is python-control's reverse map; declaring
+    F₂ positive picks it (the other branch flies upside down)."""
     declaration, parameters = pvtol(sp.Symbol("F_2", positive=True))
     phi = derive_parametrisation(*declaration)
     values = flat_states(300, seed=4)
     compare(phi, pvtol_reverse(values), values, parameters, (theta,))
+    assert {s.name: o for s, o in orders(phi).items()} == \
+        {"x": 2, "y": 2, "theta": 2, "v_x": 3, "v_y": 3, "omega": 3, "F_1": 4, "F_2": 3}

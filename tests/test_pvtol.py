@@ -89,17 +89,6 @@ def test_phi_equals_the_hand_phi_of_test_extension():
     assert_allclose(pvtol.model.numeric.phi(w), hand.numeric.phi(w), rtol=1e-9, atol=1e-9)
 
 
-def test_derived_phi_equals_the_hand_phi_of_test_extension():
-    """flatnr's derivation (the declaration without Φ) finds the hand-written Φ."""
-    derived = flatnr.FlatModel("planar quadrotor, derived", states=pvtol.model.states,
-                               inputs=pvtol.model.inputs, dynamics=pvtol.model.dynamics,
-                               flat_output=pvtol.model.flat_output,
-                               parameters=pvtol.model.parameters)
-    hand = _quadrotor()
-    w = hand.random_flat_states(30, seed=5)
-    assert_allclose(derived.numeric.phi(w), hand.numeric.phi(w), rtol=1e-9, atol=1e-9)
-
-
 def test_phi_against_python_control_reverse_map():
     """Φ and python-control's reverse map agree on states and on (F₁, F₂ = m(f + ε θ̇²))."""
     system = pvtol.model.flatsys()

@@ -1,6 +1,6 @@
 """Time-varying LQR on the bicycle linearised along the reference (python-control's dlqr).
 
-At each control step t the model ẋ = f(x, u) (:data:`flatnr.bicycle.model`'s dynamics, its
+At each control step t the model ẋ = f(x, u) (``flatnr.bicycle.model``'s dynamics, its
 sympy Jacobians lambdified once) is linearised at the reference state and input
 (x_r(t), u_r(t)) from flatness (:class:`flatnr.baselines.loops.FlatReference`), discretised
 exactly for the zero-order hold of the control period (``scipy.linalg.expm`` of the
@@ -47,7 +47,7 @@ class LQR:
     Parameters
     ----------
     model : FlatModel
-        The bicycle (:data:`flatnr.bicycle.model`, any wheelbase).
+        The bicycle (``flatnr.bicycle.model``, any wheelbase).
     reference : Reference
         r(t) for the rear axle [m].
     dt : float

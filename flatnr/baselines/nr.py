@@ -55,7 +55,7 @@ class NewtonRaphson:
     Parameters
     ----------
     model : FlatModel
-        The bicycle (:data:`flatnr.bicycle.model`, any wheelbase).
+        The bicycle (``flatnr.bicycle.model``, any wheelbase).
     reference : Reference
         r(t) for the rear axle [m].
     dt : float

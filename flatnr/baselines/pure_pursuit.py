@@ -48,7 +48,7 @@ class PurePursuit:
     Parameters
     ----------
     model : FlatModel
-        The bicycle (:data:`flatnr.bicycle.model`, any wheelbase).
+        The bicycle (``flatnr.bicycle.model``, any wheelbase).
     reference : Reference
         r(t) for the rear axle [m].
     dt : float
@@ -61,7 +61,7 @@ class PurePursuit:
     lookahead_gain : float
         k_v [s].
     speed_proportional, speed_integral, along_gain : float
-        The speed PI's k_p [1/s], k_i [1/s²] and k_s [1/s] (:class:`SpeedLoop`).
+        The speed PI's k_p [1/s], k_i [1/s²] and k_s [1/s] (``SpeedLoop``).
     """
 
     name = "pure-pursuit"

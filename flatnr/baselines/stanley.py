@@ -56,7 +56,7 @@ class Stanley:
     Parameters
     ----------
     model : FlatModel
-        The bicycle (:data:`flatnr.bicycle.model`, any wheelbase).
+        The bicycle (``flatnr.bicycle.model``, any wheelbase).
     reference : Reference
         r(t) for the rear axle [m].
     dt : float
@@ -69,7 +69,7 @@ class Stanley:
     softening_speed : float
         v_soft [m/s].
     speed_proportional, speed_integral, along_gain : float
-        The speed PI's k_p [1/s], k_i [1/s²] and k_s [1/s] (:class:`SpeedLoop`).
+        The speed PI's k_p [1/s], k_i [1/s²] and k_s [1/s] (``SpeedLoop``).
     """
 
     name = "stanley"
