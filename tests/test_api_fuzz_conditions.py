@@ -86,7 +86,7 @@ def test_barrier_constructors(kind, point, size, gains):
 
 
 @settings(max_examples=4, deadline=None)
-@given(normal=st.sampled_from([(1e200, 0.0), (1e-300, 0.0), (0.0, 3.0)]),
+@given(normal=st.sampled_from([(1e200, 0.0), (1e-300, 0.0), (0.0, -3.0)]),
        offset=st.sampled_from([0.0, 5.0]))
 @example(normal=(1e200, 0.0), offset=0.0)
 def test_barrier_runs_are_finite_and_safe(normal, offset):
