@@ -19,9 +19,9 @@ up to O(dt)).
 The minimal correction of a nominal ν̇ for one barrier is the Euclidean projection onto
 the half-space {a·ν̇ + b >= 0}, in closed form:
 
-    ν̇_safe = ν̇ + max(0, -(a·ν̇ + b)) a / ``|a|``²,
+    ν̇_safe = ν̇ + max(0, -(a·ν̇ + b)) a / ‖a‖²,
 
-the solution of the QP min ``|ν̇_safe - ν̇|``² s.t. a·ν̇_safe + b >= 0. For several barriers
+the solution of the QP min ‖ν̇_safe - ν̇‖² s.t. a·ν̇_safe + b >= 0. For several barriers
 the projections are applied in turn, in the order given (one pass): the result satisfies
 the last barrier's condition exactly, and an earlier one only if the later corrections do
 not undo it (for instance when the normals a_i are orthogonal). This is not the QP
@@ -159,7 +159,7 @@ class HalfPlane(Barrier):
     normal : sequence of float, shape (m,)
         A non-zero normal [1], pointing into the safe side.
     offset : float
-        The offset [m]: h(y) = normal · y + offset [m · ``|normal|``].
+        The offset [m]: h(y) = normal · y + offset [m · ‖normal‖].
     gains : float or sequence of float, optional
         See :class:`Barrier`.
 
@@ -197,7 +197,7 @@ class HalfPlane(Barrier):
 
 class Disc(Barrier):
     """Keep the flat output outside the disc of ``centre`` and ``radius``:
-    h(y) = ``|y - centre|``² - radius² >= 0 (the squared distance is smooth everywhere).
+    h(y) = ‖y - centre‖² - radius² >= 0 (the squared distance is smooth everywhere).
 
     Parameters
     ----------
@@ -312,7 +312,7 @@ def nominal_nu_dot(model, controller="flat"):
 def safe_nu_dot(model, barriers, controller="flat"):
     """ν̇ after the projections onto the barriers' half-spaces, in z, r_i, α, T.
 
-    ν̇ ← ν̇ + max(0, -(a·ν̇ + b)) a / ``|a|``² for each barrier in turn (see the module
+    ν̇ ← ν̇ + max(0, -(a·ν̇ + b)) a / ‖a‖² for each barrier in turn (see the module
     docstring: not the QP optimum for several barriers).
 
     Raises
@@ -404,7 +404,7 @@ def _at_samples(simulation, expression):
 
 
 def effort(simulation, barriers, controller="flat"):
-    """``|ν̇_safe - ν̇_nominal|`` at the samples of ``simulation``: the filter's correction.
+    """‖ν̇_safe - ν̇_nominal‖ at the samples of ``simulation``: the filter's correction.
 
     Parameters
     ----------

@@ -23,7 +23,7 @@ class BatchSummary:
     z0 : numpy.ndarray, shape (runs, len(z_names))
         The initial states.
     final_error : numpy.ndarray, shape (runs,)
-        ``|r - y|`` at ``t_final`` (NaN for a stopped run).
+        ‖r - y‖ at ``t_final`` (NaN for a stopped run).
     max_error : numpy.ndarray, shape (runs,)
         Its maximum over [``after``, t_final] (NaN for a stopped run).
     diverged : numpy.ndarray of bool

@@ -103,7 +103,7 @@ def steady_errors(k, alpha, T, omega):
     Returns
     -------
     tracking, prediction : float or numpy.ndarray
-        ``|1 - H(iω)|`` and ``|e^{iωT} - S_T(iω) H(iω)|``, dimensionless (multiply by the
+        ‖1 - H(iω)‖ and ‖e^{iωT} - S_T(iω) H(iω)‖, dimensionless (multiply by the
         reference's amplitude for metres); floats for scalar input, else arrays of the
         broadcast shape.
 

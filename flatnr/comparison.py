@@ -298,7 +298,7 @@ def metrics(result):
     Returns
     -------
     dict
-        ``rms_error``, ``max_error`` [m]: of ``|r(t) - p(t)|`` at the control instants from the
+        ``rms_error``, ``max_error`` [m]: of ‖r(t) - p(t)‖ at the control instants from the
         transient on; ``rms_heading_error`` [rad]: of wrap(θ - θ_r(t)), θ_r from flatness;
         ``rms_acceleration`` [m/s²], ``rms_steering_rate`` [rad/s]: of the applied inputs
         (the control effort); ``violations``: the fraction of control periods in which the

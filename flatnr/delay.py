@@ -16,7 +16,7 @@ with d(s) = det(sI - A) = s^(k+1) and n(s)/d(s) = K_x (sI - A)^{-1} B:
 
 In both, P + Q is P_α of eq. (Palpha) (τ = 0). Both are retarded (deg Q < deg P), so the
 roots move continuously with τ and cross the imaginary axis only at s = ±iω with
-``|P(iω)|`` = ``|Q(iω)|`` (the real roots ω² of the even polynomial P(s)P(-s) - Q(s)Q(-s) at
+‖P(iω)‖ = ‖Q(iω)‖ (the real roots ω² of the even polynomial P(s)P(-s) - Q(s)Q(-s) at
 s = iω) and e^{-iωτ} = -P(iω)/Q(iω). The delay margin τ*(α, T) is the smallest such τ > 0:
 the loop is exponentially stable for 0 <= τ < τ* (if it is at τ = 0) and has a root on the
 imaginary axis at τ*.
@@ -39,7 +39,7 @@ from .linear import LinearNR, alpha_threshold, trivial_system
 CHANNELS = ("input", "rate")
 """Where the delay acts: on the plant's input u = ν, or on the law's output u̇ = ν̇."""
 ROOT_TOLERANCE = 1e-9
-"""Relative imaginary part below which a root ω² of ``|P(iω)|``² = ``|Q(iω)|``² counts as real."""
+"""Relative imaginary part below which a root ω² of ‖P(iω)‖² = ‖Q(iω)‖² counts as real."""
 
 
 def _arguments(k, alpha, T, channel):
@@ -95,9 +95,9 @@ def _reflected(coefficients):
 
 
 def crossing_frequencies(k, alpha, T, channel="input"):
-    """The frequencies ω > 0 [rad/s] with ``|P(iω)|`` = ``|Q(iω)|``, increasing.
+    """The frequencies ω > 0 [rad/s] with ‖P(iω)‖ = ‖Q(iω)‖, increasing.
 
-    The real positive roots of E(ω²) = ``|P(iω)|``² - ``|Q(iω)|``², from the even polynomial
+    The real positive roots of E(ω²) = ‖P(iω)‖² - ‖Q(iω)‖², from the even polynomial
     P(s)P(-s) - Q(s)Q(-s) in u = s² = -ω².
 
     Returns

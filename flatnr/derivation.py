@@ -342,7 +342,7 @@ _DIRECTIONS = (
     (lambda q: (sp.cos(q), -sp.sin(q)), lambda w1, w2: sp.atan2(-w2, w1)),
     (lambda q: (sp.sin(q), sp.cos(q)), lambda w1, w2: sp.atan2(w1, w2)),
 )
-"""The directions D(q) of the polar pattern and q from σ·W = ``|W|``·D(q)."""
+"""The directions D(q) of the polar pattern and q from σ·W = ‖W‖·D(q)."""
 
 
 def _split(state, equation):

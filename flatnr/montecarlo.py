@@ -315,7 +315,7 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         One row per run (index ``run``, 0 … runs - 1): a column per varied parameter and
         initial value (its draw), one per plant parameter (``plant_l`` …),
         ``noise_seed`` with ``noise``, then ``final_error``
-        (``|r - y|`` at t_final), ``max_error`` and ``rms_error`` (over [after, t_final])
+        (‖r - y‖ at t_final), ``max_error`` and ``rms_error`` (over [after, t_final])
         [m for the vehicles], ``diverged`` (the run stopped with a
         :class:`flatnr.TrajectoryError`; its errors are then NaN), ``failure_time`` [s]
         (NaN otherwise) and ``failure`` (the error's message, or "").

@@ -22,14 +22,14 @@ Comparison with the MATLAB closed forms (``kinematic_bicycle_lanechange.m``,
 
 * half-plane, h = p_x + σ: the MATLAB ζ = α φ_1 + (Γ+Γ'+Γ'') ÿ_1 + (ΓΓ'+ΓΓ''+Γ'Γ'') ẏ_1
   + ΓΓ'Γ'' (y_1 + σ) and correction (max(0, -ζ), 0) equal ψ_3 and the projection
-  (a = (1, 0), ``|a|``² = 1) term by term;
-* disc, h = ``|y - o|``² - D², ḣ = 2 (y-o)·ẏ, ḧ = 2 (y-o)·ÿ + 2``|ẏ|``², h⃛ = 2 (y-o)·ν̇ + 6 ẏ·ÿ:
+  (a = (1, 0), ‖a‖² = 1) term by term;
+* disc, h = ‖y - o‖² - D², ḣ = 2 (y-o)·ẏ, ḧ = 2 (y-o)·ÿ + 2‖ẏ‖², h⃛ = 2 (y-o)·ν̇ + 6 ẏ·ÿ:
   the MATLAB 2ζ has the terms 2 (y-o)·α φ + 6 ẏ·ÿ (h⃛, equal), (Γ'+Γ'') ḧ where ψ_3 has
   (γ1+γ2+γ3) ḧ, (ΓΓ'+Γ'Γ'') ḣ where ψ_3 has (γ1γ2+γ1γ3+γ2γ3) ḣ, and ΓΓ'Γ'' h (equal):
   it lacks γ1 ḧ and γ1γ3 ḣ, the terms of d/dt(γ1 ψ_0 …) that a second derivative of
   h_p = ḣ + Γ h would contribute; it is the HOCBF of the gains only when γ1 = 0. The
-  correction -ζ (y-o)/``|y-o|``² is the projection, since a = 2 (y-o) gives
-  -(a·ν̇+b) a/``|a|``² = -(ψ_3/2) (y-o)/``|y-o|``². This module uses the derived ψ_3.
+  correction -ζ (y-o)/‖y-o‖² is the projection, since a = 2 (y-o) gives
+  -(a·ν̇+b) a/‖a‖² = -(ψ_3/2) (y-o)/‖y-o‖². This module uses the derived ψ_3.
 
 Other differences: the MATLAB integrates the chain and the bicycle side by side and reads
 y, ẏ back from the bicycle; here z is integrated and Ψ(z) is exact. The obstacle
@@ -138,7 +138,7 @@ def obstacle():
     """The obstacle: stay outside the disc of centre (2, 2), radius 2 m, T = 1 s.
 
     r_M(t) = r0 + (t + dt) d until it reaches (8, 6), with r0 = p0 + ((8, 6) - p0)/10,
-    p0 = (-8, -8), d the unit vector from r0 to (8, 6); the run lasts ``|(8, 6) - r0|``
+    p0 = (-8, -8), d the unit vector from r0 to (8, 6); the run lasts ‖(8, 6) - r0‖
     (rounded down to dt), as the MATLAB's.
     """
     start, goal = sp.Matrix([-8, -8]), sp.Matrix([8, 6])

@@ -103,7 +103,7 @@ class Simulation:
     prediction : numpy.ndarray, shape (N, m)
         ŷ(t+T) = g(z); :attr:`prediction_error` is r(t+T) - ŷ(t+T).
     error : numpy.ndarray, shape (N,)
-        The tracking error ``|r(t) - y(t)|`` [m for the vehicles].
+        The tracking error ‖r(t) - y(t)‖ [m for the vehicles].
     singular_crossings : tuple of float
         Times at which the singular product of ∂g/∂u_d changed sign between two
         samples (the Euler map steps across the singular set in the paper's transients).

@@ -279,7 +279,7 @@ def steady_state_error(reference, times, k, alpha, T, dt=None):
 
 
 def predicted_error(reference, times, k, alpha, T, dt=None):
-    """``|r(t) - y(t)|`` of the linear NR loop on the flat chain after the transient.
+    """‖r(t) - y(t)‖ of the linear NR loop on the flat chain after the transient.
 
     Parameters
     ----------

@@ -9,7 +9,7 @@ tractor alone). The trailer's axle (x - d cos θ₁, y - d sin θ₁) is a flat 
 Declared with the tractor's inputs (v, ω) the orders of Φ of the inputs are 2 and 3,
 which sum to 5 for 4 states: no dynamic extension fits §III-C's construction
 (:func:`with_tractor_inputs` raises). With the trailer's speed v₁ = v cos(θ - θ₁) as
-input instead (a static change of inputs, invertible off the jackknife ``|θ - θ₁|`` = π/2)
+input instead (a static change of inputs, invertible off the jackknife ‖θ - θ₁‖ = π/2)
 the orders are 1 and 3: v₁ is extended twice, k = 1 (:data:`model`).
 """
 
@@ -34,7 +34,7 @@ def dynamics(speed):
 
 
 def _tractor_parametrisation():
-    """Φ of the (v, ω) declaration, by hand: the trailer moves along θ₁ at v₁ = ``|ẏ|`` and
+    """Φ of the (v, ω) declaration, by hand: the trailer moves along θ₁ at v₁ = ‖ẏ‖ and
     turns at θ̇₁; tan(θ - θ₁) = d θ̇₁ / v₁ and v = sqrt(v₁² + d² θ̇₁²)."""
     (y1, y2), (d1, d2), (dd1, dd2) = flat_output_derivatives(2, 2)
     speed = sp.sqrt(d1**2 + d2**2)
