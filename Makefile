@@ -50,12 +50,12 @@ NBVAL := --nbval-lax --nbval-current-env --nbval-cell-timeout=300 \
 # make test runs two pytest processes side by side, one per core: the unit tests with
 # the notebooks below, and the other notebooks. Move notebooks between the two to keep
 # them about equally long (the durations are printed at the end of each).
-BESIDE_UNIT := notebooks/11_performance.ipynb
+BESIDE_UNIT := notebooks/09_performance.ipynb
 OTHER_NOTEBOOKS := $(filter-out $(BESIDE_UNIT),$(sort $(wildcard notebooks/*.ipynb)))
 
 # make book splits the notebooks into two halves of about equal length.
-HALF := notebooks/09_errata.ipynb notebooks/06_equivalence.ipynb notebooks/03_root_loci.ipynb \
-	notebooks/01_nr_background.ipynb notebooks/04_flatness.ipynb
+HALF := notebooks/16_errata.ipynb notebooks/05_equivalence.ipynb notebooks/03_root_loci.ipynb \
+	notebooks/01_nr_background.ipynb notebooks/02_flatness.ipynb
 OTHER_HALF := $(filter-out $(HALF),$(sort $(wildcard notebooks/*.ipynb)))
 
 half-of-notebooks: $(STAMP)

@@ -11,37 +11,64 @@ Quick start::
     run.error[-1]                        # |r - p| at t = 100 s [m]
     flatnr.alpha_threshold(1, 0.8)       # the exact α above which the k = 1 chain is stable
 
-A model is a :class:`FlatModel` declared in sympy (see :mod:`flatnr.unicycle`);
-its flat chain is ``model.chain``, its controllers ``model.controllers``.
-Every public name is documented on the book's API reference page (``book/api.md``,
-``_build/html/book/api.html`` once the book is built).
+The subpackages are the book's parts, each layer importing only those below it:
+:mod:`flatnr.system` (declaring a flat system: the model, Φ's derivation, the chain, the
+controllers, references), :mod:`flatnr.theory` (the linear α-stability analysis),
+:mod:`flatnr.conditions` (plants, limits, barriers), :mod:`flatnr.simulation` (the run and
+its compiled core, batches, Monte-Carlo), :mod:`flatnr.models` (the vehicles and the other
+book systems), :mod:`flatnr.paper` (the paper's scenarios and figures),
+:mod:`flatnr.interop` (python-control), :mod:`flatnr.comparison` (the usual trackers) and
+:mod:`flatnr.cli` (the command line). The modules' old paths (``flatnr.linear``,
+``flatnr.baselines``, …) are aliases (:mod:`flatnr.aliases`), and every module on the API
+page is an attribute of the package. Every public name is documented on the book's API
+reference page (``book/api.md``, ``_build/html/book/api.html`` once the book is built).
 """
 
-from . import bicycle, chain_limits, paper, tracking_error, unicycle
-from .batch import BatchSummary, simulate_batch
-from .control_systems import reference_from_trajectory, to_nlsys
-from .controllers import CONTROLLERS
+import importlib
+
+from . import aliases, paper
 from .errors import ParameterError, TrajectoryError
-from .linear import (
+from .interop.python_control import reference_from_trajectory, to_nlsys
+from .models import bicycle, unicycle
+from .simulation import BatchSummary, Simulation, monte_carlo, simulate, simulate_batch
+from .symbols import T, alpha, s, t
+from .system import (
+    CONTROLLERS,
+    FlatModel,
+    Reference,
+    constant,
+    get_model,
+    get_reference,
+    sine,
+    spiral,
+)
+from .theory import (
     LinearNR,
     alpha_threshold,
     augmented_matrix,
+    chain_limits,
     characteristic_polynomial,
+    hurwitz_determinants,
+    is_hurwitz,
     p_alpha,
     p_terms,
     predictor_matrices,
     q_polynomial,
+    routh_table,
     stabilised_chain,
     sufficient_condition,
+    tracking_error,
     trivial_system,
 )
-from .model import FlatModel
-from .montecarlo import monte_carlo
-from .paper import get_model
-from .references import Reference, constant, get_reference, sine, spiral
-from .routh import hurwitz_determinants, is_hurwitz, routh_table
-from .simulation import Simulation, simulate
-from .symbols import T, alpha, s, t
+
+
+def __getattr__(name):
+    """A module of the API page by its old name (``flatnr.barriers``), imported on first
+    use."""
+    if name in aliases.MOVED:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "BatchSummary",

@@ -7,12 +7,12 @@ import control
 import numpy as np
 import pytest
 import sympy as sp
-
-import flatnr
-from flatnr import baselines, comparison, tracking_tasks
 from flatnr.baselines.loops import FlatReference
 from flatnr.baselines.lqr import LQR
 from flatnr.tracking_tasks import Task
+
+import flatnr
+from flatnr import baselines, comparison, tracking_tasks
 
 CONTROLLERS = ("nr", "pure-pursuit", "stanley", "lqr")
 TIGHT = {"a": (-1.0, 0.5), "omega_delta": (-0.3, 0.3), "delta": (-0.25, 0.25)}

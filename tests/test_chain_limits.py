@@ -9,6 +9,7 @@ here by hand, and the NR law stepped with forward Euler; never from the code und
 import math
 
 import control
+import flatnr.chain_limits as chain_limits
 import mpmath
 import numpy as np
 import pytest
@@ -16,7 +17,6 @@ import scipy.integrate
 import scipy.optimize
 from numpy.testing import assert_allclose
 
-import flatnr.chain_limits as chain_limits
 from flatnr import LinearNR, ParameterError, alpha_threshold, trivial_system
 
 DT = 1e-3

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from flatnr.model import initial_keyword
 
 import flatnr
-from flatnr import cli
-from flatnr.model import initial_keyword
+from flatnr.cli import main as cli
 
 SHORT = "2"
 """The horizon of the fast runs (s)."""

@@ -38,6 +38,7 @@ import warnings
 from pathlib import Path
 
 import sympy as sp
+from flatnr.model import initial_keyword
 from hypothesis import (
     HealthCheck,
     assume,
@@ -50,8 +51,7 @@ from hypothesis import (
 from hypothesis import strategies as st
 
 import flatnr
-from flatnr import cli
-from flatnr.model import initial_keyword
+from flatnr.cli import main as cli
 
 EXAMPLES = int(os.environ.get("FLATNR_FUZZ_EXAMPLES", "300"))
 """Examples per fuzz test (the file runs in about 20 s with the default, always the same

@@ -9,12 +9,13 @@ from contextlib import redirect_stdout
 import numpy as np
 import pytest
 import sympy as sp
+from flatnr.baselines import lqr, mpc, nr, pure_pursuit, stanley
+from flatnr.tracking_tasks import Task
 from scipy.integrate import solve_ivp
 
 import flatnr
 from flatnr import baselines, cli, comparison, tracking_tasks
-from flatnr.baselines import lqr, mpc, nr, pure_pursuit, stanley
-from flatnr.tracking_tasks import Task
+from flatnr.cli import compare as cli_compare
 
 
 class Constant:
@@ -134,12 +135,12 @@ def test_the_stored_gains_are_what_the_sweep_picks(name):
 
 def test_compare_json_rows_have_the_fields():
     parser = __import__("argparse").ArgumentParser()
-    comparison.add_arguments(parser)
+    cli_compare.add_arguments(parser)
     arguments = parser.parse_args(["--tasks", "lane-change", "--controllers",
                                    "pure-pursuit,stanley", "--json"])
     output = io.StringIO()
     with redirect_stdout(output):
-        assert comparison.main(arguments) == 0
+        assert cli_compare.main(arguments) == 0
     rows = json.loads(output.getvalue())
     assert [(row["controller"], row["limits"]) for row in rows] == [
         ("pure-pursuit", False), ("pure-pursuit", True), ("stanley", False), ("stanley", True)]
@@ -225,11 +226,11 @@ def test_the_recorded_mpc_and_nmpc_rows_are_reproduced():
 def test_compare_writes_a_recording_with_output(tmp_path):
     output = tmp_path / "comparison" / "rows.json"
     parser = __import__("argparse").ArgumentParser()
-    comparison.add_arguments(parser)
+    cli_compare.add_arguments(parser)
     arguments = parser.parse_args(["--tasks", "lane-change", "--controllers", "stanley,mpc",
                                    "--output", str(output)])
     with redirect_stdout(io.StringIO()):
-        assert comparison.main(arguments) == 0
+        assert cli_compare.main(arguments) == 0
     document = comparison.recorded(output)
     assert [(row["controller"], row["limits"]) for row in document["rows"]] == [
         ("stanley", False), ("stanley", True), ("mpc", False), ("mpc", True)]

@@ -14,13 +14,13 @@ import control.flatsys as fs
 import numpy as np
 import pytest
 import sympy as sp
+from flatnr.control_systems import reference_from_trajectory, to_nlsys
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
 import flatnr
 from flatnr import ParameterError, TrajectoryError
-from flatnr.control_systems import reference_from_trajectory, to_nlsys
 from flatnr.symbols import reference_ahead
 
 WHEELBASE = 3.0

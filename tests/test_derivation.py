@@ -5,9 +5,9 @@ out here), and the residual d/dt Φ(x) - f(Φ(x), Φ(u)) computed here with symp
 import numpy as np
 import pytest
 import sympy as sp
+from flatnr.derivation import derive_parametrisation, orders, parametrisation_branches
 
 from flatnr import ParameterError, bicycle, unicycle
-from flatnr.derivation import derive_parametrisation, orders, parametrisation_branches
 from flatnr.symbols import flat_output_derivative, flat_output_derivatives
 
 x, y, theta, theta_1, omega, delta = sp.symbols("x y theta theta_1 omega delta", real=True)

@@ -10,12 +10,12 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from flatnr.model import FlatModel
 from numpy.testing import assert_allclose
 
 import flatnr
 from flatnr import bicycle, unicycle
 from flatnr.errors import ParameterError
-from flatnr.model import FlatModel
 from flatnr.symbols import flat_output_derivatives, reference_ahead
 
 L = 2.0

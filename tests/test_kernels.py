@@ -15,7 +15,7 @@ from numpy.testing import assert_allclose
 
 import flatnr
 from flatnr import cache, kernels
-from flatnr.simulation import SINGULAR_TOLERANCE, _initial_state
+from flatnr.simulation.run import SINGULAR_TOLERANCE, _initial_state
 
 HORIZON = 2.0
 DT = 1e-3

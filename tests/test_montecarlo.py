@@ -9,11 +9,11 @@ import distributed
 import numpy as np
 import pandas as pd
 import pytest
+from flatnr.montecarlo import monte_carlo
 from pandas.testing import assert_frame_equal
 
 import flatnr
 from flatnr import montecarlo
-from flatnr.montecarlo import monte_carlo
 
 BICYCLE = {"alpha": 30.0, "T": 0.8, "dt": 1e-2, "t_final": 3.0, "after": 1.0}
 """A short run of the paper's bicycle on the spiral (coarse steps: some draws diverge)."""

@@ -11,10 +11,10 @@ import pytest
 import scipy.linalg
 import scipy.optimize
 import sympy as sp
-
-import flatnr
 from flatnr.baselines.mpc import MPC, exponential
 from flatnr.baselines.nmpc import NMPC
+
+import flatnr
 
 MODEL = flatnr.bicycle.model
 WHEELBASE = 2.0

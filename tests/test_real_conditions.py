@@ -9,7 +9,7 @@ import pytest
 
 import flatnr
 from flatnr import kernels
-from flatnr.simulation import _initial_state
+from flatnr.simulation.run import _initial_state
 
 ALPHA, T = 30.0, 0.8
 

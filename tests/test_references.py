@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from flatnr.references import Reference, t
 from numpy.testing import assert_allclose
 
 import flatnr
 from flatnr.errors import ParameterError
-from flatnr.references import Reference, t
 
 
 def sine_by_hand(time):

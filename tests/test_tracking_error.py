@@ -14,10 +14,10 @@ import control
 import numpy as np
 import pytest
 import sympy as sp
+from flatnr.references import t as time_symbol
 
 import flatnr
 from flatnr import tracking_error
-from flatnr.references import t as time_symbol
 
 LOOPS = [(0, 100.0, 0.02), (1, 30.0, 0.8), (0, 5.0, 0.5), (2, 30.0, 0.8)]
 """(k, alpha, T): the paper's unicycle and bicycle loops, a slow k = 0 loop, a k = 2 loop."""

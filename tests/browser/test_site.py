@@ -19,7 +19,7 @@ HTML = ROOT / "_build" / "html"
 SCREENSHOTS = ROOT / "_build" / "screenshots"
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 LANDING = "book/intro"
-SIMULATION_PAGE = "notebooks/08_bicycle"
+SIMULATION_PAGE = "notebooks/07_bicycle"
 
 
 def toc_pages():

@@ -1,0 +1,499 @@
+"""Linear time-varying MPC of the dynamic bicycle (§IV-B) along its reference, solved by OSQP.
+
+The baseline "mpc" of the comparison: at every control instant t the model
+ẋ = f(x, u) is linearised along the reference state and input x_r(t_j), u_r(t_j),
+t_j = t + j·dt (j = 0 … N), which come from flatness: Φ of the model at the reference's
+flat flag [r, ṙ, r̈, r⃛] (:class:`ReferenceTrajectory`), not from hand formulas. Each
+interval's linearisation is discretised exactly for a zero-order hold of the input,
+[A_j B_j; 0 I] = exp(dt [∂f/∂x ∂f/∂u; 0 0]) (:func:`exponential`), and the reference's
+own defect under that hold is kept as an affine term,
+
+    e_{j+1} = A_j e_j + B_j Δu_j + c_j,   c_j = RK4_dt(x_r(t_j), u_r(t_j)) - x_r(t_{j+1}),
+
+for e = x - x_r (the heading error wrapped to [-π, π)) and Δu = u - u_r (c_j vanishes when
+u_r is constant, as on a line or a circle). This is the first-order expansion, about the
+reference, of the RK4 multiple-shooting model of :class:`flatnr.baselines.nmpc.NMPC`
+(up to RK4's O(dt⁵)). The quadratic program
+
+    min Σ_{j=1}^{N-1} e_jᵀ Q e_j + e_Nᵀ Q_N e_N + Σ_{j=0}^{N-1} Δu_jᵀ R Δu_j
+    s.t. the dynamics above, e_0 = x(t) - x_r(t), input and state limits at every j,
+
+is set up once (sparse, variables e_0 … e_N, Δu_0 … Δu_{N-1}) and updated each step
+(constraint matrix values and bounds only; P and q never change), warm-started from the
+previous solution shifted by one step. The steering angle obeys δ̇ = ω_δ, which the
+discretisation predicts exactly under the hold, so a δ limit met in the prediction is met
+by the plant.
+"""
+
+import time as clock
+
+import numpy as np
+import osqp
+import scipy.sparse as sparse
+import sympy as sp
+
+from ...errors import ParameterError, TrajectoryError, require_count, require_number
+from ...symbols import flat_output_derivatives
+from ...system.model import FlatModel
+
+STATE_NAMES = ("p_x", "p_y", "theta", "v", "delta")
+"""The bicycle's states the baselines expect, in order."""
+INPUT_NAMES = ("a", "omega_delta")
+"""The bicycle's inputs the baselines command, in order."""
+ANGLE = "theta"
+"""The state whose error is wrapped to [-π, π)."""
+HORIZON = 60
+"""Default horizon [steps]: 1.2 s at dt = 0.02 s, chosen with :data:`STATE_WEIGHTS` by
+:func:`flatnr.comparison.tune` on the tuning tasks (``flatnr.comparison.GRIDS["mpc"]``):
+the shortest horizon whose score is within 1 % of the sweep's best (N = 80 scores 0.2 %
+better, N = 40 8 % worse)."""
+STATE_WEIGHTS = (1000.0, 1000.0, 1.0, 1.0, 0.1)
+"""Default Q for (p_x, p_y, θ, v, δ) [1/m², 1/m², 1/rad², s²/m², 1/rad²]; the position
+entries chosen by :func:`flatnr.comparison.tune` (the sweep's middle value)."""
+INPUT_WEIGHTS = (1.0, 1.0)
+"""Default R for (a, ω_δ) [s⁴/m², s²/rad²]."""
+
+
+def check_model(model):
+    """``model`` if it is a FlatModel with the bicycle's states and inputs, else ParameterError."""
+    if not isinstance(model, FlatModel):
+        raise ParameterError("model", f"give a flatnr.FlatModel such as flatnr.bicycle.model, "
+                                      f"got {model!r}")
+    states = tuple(s.name for s in model.states)
+    inputs = tuple(u.name for u in model.inputs)
+    if states != STATE_NAMES or inputs != INPUT_NAMES:
+        raise ParameterError("model", f"needs the bicycle's states {STATE_NAMES} and inputs "
+                                      f"{INPUT_NAMES}, got {states} and {inputs}")
+    return model
+
+
+def check_limits(model, limits):
+    """Lower and upper bounds of the inputs and the states from ``limits``.
+
+    Parameters
+    ----------
+    model : flatnr.FlatModel
+    limits : dict or None
+        ``{name: (low, high)}`` for names of inputs (``"a"`` [m/s²], ``"omega_delta"``
+        [rad/s]) or states (``"delta"`` [rad] …); missing names are unbounded.
+
+    Returns
+    -------
+    input_low, input_high : numpy.ndarray, shape (m,)
+    state_low, state_high : numpy.ndarray, shape (n,)
+        ±inf where unbounded.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name, a pair that is not two numbers, or low > high.
+    """
+    inputs = [u.name for u in model.inputs]
+    states = [x.name for x in model.states]
+    bounds = {name: (-np.inf, np.inf) for name in inputs + states}
+    if limits is not None:
+        if not isinstance(limits, dict):
+            raise ParameterError("limits", f"give a dict {{name: (low, high)}} or None, got "
+                                           f"{limits!r}")
+        for name, pair in limits.items():
+            if name not in bounds:
+                raise ParameterError("limits", f"unknown name {name!r}; use inputs {inputs} "
+                                               f"or states {states}")
+            if isinstance(pair, str) or not hasattr(pair, "__len__") or len(pair) != 2:
+                raise ParameterError(f"limits[{name!r}]", f"give (low, high), got {pair!r}")
+            low, high = (_bound(f"limits[{name!r}]", value) for value in pair)
+            if low > high:
+                raise ParameterError(f"limits[{name!r}]", f"low {low} > high {high}; give "
+                                                          f"(low, high) with low <= high")
+            bounds[name] = (low, high)
+    input_bounds = np.array([bounds[name] for name in inputs]).T
+    state_bounds = np.array([bounds[name] for name in states]).T
+    return input_bounds[0], input_bounds[1], state_bounds[0], state_bounds[1]
+
+
+def _bound(name, value):
+    if isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_) \
+            and np.isinf(value):
+        return float(value)
+    return require_number(name, value, "give a number, or ±inf for no bound", positive=False)
+
+
+def check_weights(name, value, size, unit):
+    """A diagonal weight: ``value`` (size numbers >= 0, or a (size, size) symmetric matrix
+    >= 0) as a (size, size) array, else ParameterError naming ``name``."""
+    try:
+        weights = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"give {size} weights [{unit}], got {value!r}") from None
+    if weights.shape == (size,):
+        weights = np.diag(weights)
+    if weights.shape != (size, size) or not np.all(np.isfinite(weights)):
+        raise ParameterError(name, f"give {size} finite weights [{unit}] or a ({size}, {size}) "
+                                   f"matrix, got shape {weights.shape}")
+    if not np.allclose(weights, weights.T) or np.linalg.eigvalsh(weights).min() < 0:
+        raise ParameterError(name, "must be symmetric positive semidefinite")
+    return weights
+
+
+def check_state(state, size):
+    """``state`` as a float array of shape (size,), else ParameterError naming ``state``."""
+    try:
+        values = np.array(state, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError("state", f"give {size} numbers {STATE_NAMES}, got {state!r}") \
+            from None
+    if values.shape != (size,) or not np.all(np.isfinite(values)):
+        raise ParameterError("state", f"give {size} finite numbers {STATE_NAMES}, got "
+                                      f"{state!r}")
+    return values
+
+
+class ReferenceTrajectory:
+    """The reference state x_r and input u_r of ``model`` along ``reference``, from flatness.
+
+    x_r and u_r are Φ (``model.parametrisation``, the map ``model.numeric.phi`` evaluates
+    for z) at the reference's flat flag [r, ṙ, …, r^(k+2)], §II-B; one lambdified function
+    of the flag gives both.
+
+    Parameters
+    ----------
+    model : flatnr.FlatModel
+    reference : flatnr.Reference
+        The flat output's reference, m components, differentiable k + 2 times.
+
+    Raises
+    ------
+    ParameterError
+        For a reference that is not a flatnr.Reference with m components.
+    """
+
+    def __init__(self, model, reference):
+        chain = model.chain
+        if getattr(reference, "m", None) != chain.m or not callable(
+                getattr(reference, "derivatives", None)):
+            raise ParameterError("reference", f"give a flatnr.Reference with {chain.m} "
+                                              f"components, got {reference!r}")
+        self.model = model
+        self.reference = reference
+        self.order = chain.k + 2
+        flag = sum(flat_output_derivatives(chain.m, self.order), [])
+        self._phi = model.numeric.expression(
+            sp.Matrix([model.parametrisation[s] for s in model.states + model.inputs]), flag)
+        names = [x.name for x in model.states]
+        self.angle = names.index(ANGLE) if ANGLE in names else None
+
+    def __call__(self, times):
+        """x_r and u_r at ``times``, the heading unwrapped along them.
+
+        Parameters
+        ----------
+        times : numpy.ndarray, shape (count,)
+            [s].
+
+        Returns
+        -------
+        states : numpy.ndarray, shape (n, count)
+        inputs : numpy.ndarray, shape (m, count)
+
+        Raises
+        ------
+        ParameterError
+            Where Φ is not finite along the reference (the bicycle at speed 0).
+        """
+        flag = self.reference.derivatives(times, self.order).reshape(-1, len(times))
+        with np.errstate(all="ignore"):
+            values = self._phi(*flag)
+        if not np.all(np.isfinite(values)):
+            raise ParameterError("reference", f"Φ is not finite along the reference at "
+                                              f"t = {times[0]} … {times[-1]} s (the bicycle "
+                                              f"needs a speed > 0)")
+        n = len(self.model.states)
+        states, inputs = values[:n], values[n:]
+        if self.angle is not None:
+            states[self.angle] = np.unwrap(states[self.angle])
+        return states, inputs
+
+
+EXPONENTIAL_ORDER = 8
+"""Terms of the Taylor series of :func:`exponential` after scaling."""
+EXPONENTIAL_SCALE = 0.125
+"""∞-norm to which :func:`exponential` scales its argument: the series' remainder is then
+below 0.125⁹/9! · e^0.125 ≈ 4e-14 (relative)."""
+
+
+def exponential(matrices):
+    """The matrix exponentials of a batch of small matrices, by scaling and squaring.
+
+    The argument is scaled by 2^-s to ∞-norm ≤ :data:`EXPONENTIAL_SCALE`, its Taylor series
+    summed to order :data:`EXPONENTIAL_ORDER`, and squared s times (Moler and Van Loan's
+    method 3). Written here because ``scipy.linalg.expm`` on a batch of twenty 7 × 7
+    matrices costs milliseconds, this tens of microseconds.
+
+    Parameters
+    ----------
+    matrices : numpy.ndarray, shape (count, size, size)
+
+    Returns
+    -------
+    numpy.ndarray, shape (count, size, size)
+    """
+    norm = np.abs(matrices).sum(axis=-1).max()
+    squarings = max(0, int(np.ceil(np.log2(norm / EXPONENTIAL_SCALE)))) if norm > 0 else 0
+    scaled = matrices / 2.0**squarings
+    identity = np.eye(matrices.shape[-1])
+    result = identity + scaled / EXPONENTIAL_ORDER
+    for order in range(EXPONENTIAL_ORDER - 1, 0, -1):
+        result = identity + scaled @ result / order
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+def wrapped_error(state, reference_state, angle):
+    """x - x_r with the ``angle`` component (an index or None) wrapped to [-π, π)."""
+    error = state - reference_state
+    if angle is not None:
+        error[angle] = (error[angle] + np.pi) % (2 * np.pi) - np.pi
+    return error
+
+
+class MPC:
+    """Linear time-varying MPC on the bicycle linearised along its reference (module docstring).
+
+    Parameters
+    ----------
+    model : flatnr.FlatModel
+        The bicycle (``flatnr.bicycle.model`` or a copy with another wheelbase l).
+    reference : flatnr.Reference
+        The rear axle's reference r(t) [m].
+    dt : float
+        Control period [s] (zero-order hold), also the prediction step.
+    limits : dict or None
+        ``{"a": (low, high) [m/s²], "omega_delta": (low, high) [rad/s], "delta": (low, high)
+        [rad]}``, any subset; hard constraints of the QP on every predicted input and state.
+    N : int
+        Horizon in steps of dt (default :data:`HORIZON`).
+    Q : array_like, shape (5,) or (5, 5)
+        State-error weights for (p_x, p_y, θ, v, δ), units 1/m², 1/m², 1/rad², s²/m², 1/rad²
+        (default :data:`STATE_WEIGHTS`).
+    R : array_like, shape (2,) or (2, 2)
+        Input-deviation weights for (a, ω_δ), units s⁴/m², s²/rad² (default
+        :data:`INPUT_WEIGHTS`).
+    Q_terminal : array_like, optional
+        Weight of e_N, units of Q (default 10·Q).
+    tolerance : float
+        OSQP's absolute and relative tolerance (default 1e-5; the solution is then polished).
+    max_iterations : int
+        OSQP's iteration limit per step (default 4000).
+
+    Attributes
+    ----------
+    status : str
+        OSQP's status of the last step.
+    solve_time : float
+        Wall-clock time [s] of the last ``solve()`` alone.
+    solution : numpy.ndarray
+        The last QP solution: e_0 … e_N, then Δu_0 … Δu_{N-1}.
+
+    Raises
+    ------
+    ParameterError
+        For a model without the bicycle's states, a bad reference, dt, limits or gains.
+    """
+
+    name = "mpc"
+
+    def __init__(self, model, reference, *, dt=0.02, limits=None, N=HORIZON, Q=STATE_WEIGHTS,
+                 R=INPUT_WEIGHTS, Q_terminal=None, tolerance=1e-5, max_iterations=4000):
+        self.model = check_model(model)
+        self.dt = require_number("dt", dt, "give the control period in seconds")
+        self.N = require_count("N", N, "give the horizon in steps of dt")
+        n, m = len(model.states), len(model.inputs)
+        self.n, self.m = n, m
+        self.Q = check_weights("Q", Q, n, "1/unit² of each state")
+        self.R = check_weights("R", R, m, "1/unit² of each input")
+        self.Q_terminal = 10 * self.Q if Q_terminal is None else \
+            check_weights("Q_terminal", Q_terminal, n, "1/unit² of each state")
+        tolerance = require_number("tolerance", tolerance, "give OSQP's tolerance, e.g. 1e-6")
+        max_iterations = require_count("max_iterations", max_iterations,
+                                       "give OSQP's iteration limit")
+        self.input_low, self.input_high, self.state_low, self.state_high = \
+            check_limits(model, limits)
+        self.trajectory = ReferenceTrajectory(model, reference)
+        self.angle = self.trajectory.angle
+        symbols = (*model.states, *model.inputs)
+        dynamics = model.dynamics
+        jacobian_x, jacobian_u = dynamics.jacobian(model.states), dynamics.jacobian(model.inputs)
+        self._field = model.numeric.expression(dynamics, symbols)
+        self._jacobian = model.numeric.expression(
+            sp.Matrix([*jacobian_x, *jacobian_u]), symbols)
+        # The entries of exp(dt [∂f/∂x ∂f/∂u; 0 0]) that can be nonzero: the paths in the
+        # graph of the Jacobian's structural nonzeros.
+        size = n + m
+        reach = np.eye(size, dtype=int)
+        reach[:n] |= np.array([[not entry.is_zero for entry in row] for row in
+                               (jacobian_x.row_join(jacobian_u)).tolist()], dtype=int)
+        for _ in range(int(np.ceil(np.log2(size))) + 1):
+            reach = (reach @ reach > 0).astype(int)
+        pattern_x, pattern_u = reach[:n, :n] > 0, reach[:n, n:] > 0
+        self._setup(pattern_x, pattern_u, tolerance, max_iterations)
+        self.status = None
+        self.solve_time = np.nan
+
+    # --- the QP's structure, set up once -------------------------------------------
+
+    def _setup(self, pattern_x, pattern_u, tolerance, max_iterations):
+        n, m, N = self.n, self.m, self.N
+        self._input_offset = offset = n * (N + 1)
+        variables = offset + m * N
+        self._limited_inputs = np.flatnonzero(np.isfinite(self.input_low)
+                                              | np.isfinite(self.input_high))
+        self._limited_states = np.flatnonzero(np.isfinite(self.state_low)
+                                              | np.isfinite(self.state_high))
+        # Rows: e_0 = e(t); e_{j+1} - A_j e_j - B_j Δu_j = c_j; the limited Δu_j; the
+        # limited e_{j+1}. Entries of A_j and B_j are kept even where they vanish at a point,
+        # so that the sparsity pattern never changes.
+        entries = [(i, i) for i in range(n)]
+        slots_x, slots_u = [], []
+        for j in range(N):
+            row = n * (j + 1)
+            entries += [(row + i, row + i) for i in range(n)]
+            for i, c in zip(*np.nonzero(pattern_x), strict=True):
+                slots_x.append(len(entries))
+                entries.append((row + i, n * j + c))
+            for i, c in zip(*np.nonzero(pattern_u), strict=True):
+                slots_u.append(len(entries))
+                entries.append((row + i, offset + m * j + c))
+        row = n * (N + 1)
+        for j in range(N):
+            for c in self._limited_inputs:
+                entries.append((row, offset + m * j + c))
+                row += 1
+        for j in range(1, N + 1):
+            for c in self._limited_states:
+                entries.append((row, n * j + c))
+                row += 1
+        self._constraints = row
+        rows, columns = np.array(entries).T
+        # Each entry's place in the CSC data array, found by storing 1 … nnz and sorting.
+        order = sparse.csc_matrix((np.arange(1, len(entries) + 1, dtype=float),
+                                   (rows, columns)), shape=(row, variables))
+        order.sort_indices()
+        self._position = np.empty(len(entries), dtype=int)
+        self._position[order.data.astype(int) - 1] = np.arange(len(entries))
+        self._indices, self._indptr, self._shape = order.indices, order.indptr, order.shape
+        self._values = np.ones(len(entries))
+        self._slot_x = np.array(slots_x).reshape(N, -1)
+        self._slot_u = np.array(slots_u).reshape(N, -1)
+        self._entries_x = np.nonzero(pattern_x)
+        self._entries_u = np.nonzero(pattern_u)
+        weights = [np.zeros((n, n))] + [self.Q] * (N - 1) + [self.Q_terminal] + [self.R] * N
+        P = sparse.triu(sparse.block_diag(weights, format="csc"), format="csc")
+        self.solver = osqp.OSQP()
+        self.solver.setup(P, np.zeros(variables), self._matrix_data(as_matrix=True),
+                          -np.ones(row), np.ones(row), warm_starting=True, verbose=False,
+                          eps_abs=tolerance, eps_rel=tolerance, max_iter=max_iterations,
+                          polishing=True)
+        self.solution = np.zeros(variables)
+
+    def _matrix_data(self, *, as_matrix=False):
+        """The constraint matrix's CSC data from ``_values`` (or the matrix itself)."""
+        data = np.empty(len(self._values))
+        data[self._position] = self._values
+        if as_matrix:
+            return sparse.csc_matrix((data, self._indices, self._indptr), shape=self._shape)
+        return data
+
+    # --- the shared interface --------------------------------------------------------
+
+    def reset(self, state, t=0.0):
+        """Forget the previous solution (cold start) before a run from ``state`` at ``t``."""
+        check_state(state, self.n)
+        require_number("t", t, "give the time in seconds", positive=False)
+        self.solution = np.zeros(self._input_offset + self.m * self.N)
+        self.solver.warm_start(x=self.solution, y=np.zeros(self._constraints))
+        self.status = None
+
+    def problem(self, state, t):
+        """The QP's data at ``state`` and ``t``: the linearisation and the reference.
+
+        Returns
+        -------
+        dict
+            ``A`` (N, n, n), ``B`` (N, n, m), ``c`` (N, n), ``e0`` (n,), the reference
+            ``states`` (n, N+1) and ``inputs`` (m, N+1) at t + j·dt.
+        """
+        state = check_state(state, self.n)
+        t = require_number("t", t, "give the time in seconds", positive=False)
+        n, m, N, dt = self.n, self.m, self.N, self.dt
+        states, inputs = self.trajectory(t + dt * np.arange(N + 1))
+        points = (*states[:, :N], *inputs[:, :N])
+        jacobian = self._jacobian(*points).T
+        generator = np.zeros((N, n + m, n + m))
+        generator[:, :n, :n] = jacobian[:, : n * n].reshape(N, n, n)
+        generator[:, :n, n:] = jacobian[:, n * n:].reshape(N, n, m)
+        transition = exponential(dt * generator)
+        A, B = transition[:, :n, :n], transition[:, :n, n:]
+        c = (self._rk4(states[:, :N], inputs[:, :N]) - states[:, 1:]).T
+        return {"A": A, "B": B, "c": c, "e0": wrapped_error(state, states[:, 0], self.angle),
+                "states": states, "inputs": inputs}
+
+    def step(self, state, t):
+        """The inputs (a [m/s²], ω_δ [rad/s]) at ``t`` from the plant's ``state``
+        (p_x, p_y [m], θ [rad], v [m/s], δ [rad]).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,)
+            u_r(t) + Δu_0, clipped to the limits (removes OSQP's tolerance only).
+
+        Raises
+        ------
+        TrajectoryError
+            When OSQP finds the QP infeasible (δ outside its limit with ω_δ unable to bring
+            it back in one step, or contradictory limits) or fails.
+        """
+        data = self.problem(state, t)
+        m, N = self.m, self.N
+        A, B = data["A"], data["B"]
+        self._values[self._slot_x] = -A[:, self._entries_x[0], self._entries_x[1]]
+        self._values[self._slot_u] = -B[:, self._entries_u[0], self._entries_u[1]]
+        equality = np.concatenate([data["e0"], data["c"].ravel()])
+        inputs, states = data["inputs"][:, :N], data["states"][:, 1:]
+        low = np.concatenate([equality,
+                              (self.input_low[:, None] - inputs)[self._limited_inputs].T.ravel(),
+                              (self.state_low[:, None] - states)[self._limited_states].T.ravel()])
+        high = np.concatenate([equality,
+                               (self.input_high[:, None] - inputs)[self._limited_inputs].T.ravel(),
+                               (self.state_high[:, None] - states)[self._limited_states].T.ravel()])
+        self.solver.update(Ax=self._matrix_data(), l=low, u=high)
+        self.solver.warm_start(x=self._shifted(), y=None)
+        start = clock.perf_counter()
+        result = self.solver.solve(raise_error=False)
+        self.solve_time = clock.perf_counter() - start
+        self.status = result.info.status
+        if result.x is None or not np.all(np.isfinite(result.x)) or result.info.status_val not in (
+                osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+                osqp.SolverStatus.OSQP_MAX_ITER_REACHED):
+            raise TrajectoryError(f"OSQP: {result.info.status} at t = {t} s", t,
+                                  np.asarray(state, dtype=float))
+        self.solution = np.array(result.x)
+        u = data["inputs"][:, 0] + self.solution[self._input_offset: self._input_offset + m]
+        return np.clip(u, self.input_low, self.input_high)
+
+    def _rk4(self, states, inputs):
+        """One classical Runge-Kutta step of dt from ``states`` (n, count) with ``inputs``
+        held."""
+        dt, field = self.dt, self._field
+        k1 = field(*states, *inputs)
+        k2 = field(*(states + dt / 2 * k1), *inputs)
+        k3 = field(*(states + dt / 2 * k2), *inputs)
+        k4 = field(*(states + dt * k3), *inputs)
+        return states + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def _shifted(self):
+        """The previous solution one step on: the warm start of the next QP."""
+        n, m, offset = self.n, self.m, self._input_offset
+        x = self.solution
+        errors, inputs = x[:offset].reshape(-1, n), x[offset:].reshape(-1, m)
+        return np.concatenate([errors[1:], errors[-1:], inputs[1:], inputs[-1:]], axis=None)
