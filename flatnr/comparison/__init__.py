@@ -16,12 +16,11 @@ from .study import (
     RECORDED,
     TOLERANCE,
     Run,
-    add_arguments,
     chosen_gains,
     compare,
     core_step_us,
     document,
-    main,
+    json_value,
     metrics,
     recorded,
     recorded_positions,
@@ -36,7 +35,7 @@ from .study import (
 )
 
 __all__ = ["CHEAPER", "CONTROLLERS", "GRIDS", "METRICS", "OUTPUT", "RECORDED", "Run",
-           "TOLERANCE", "add_arguments", "baselines", "chosen_gains", "compare",
-           "core_step_us", "document", "main", "metrics", "recorded", "recorded_positions",
+           "TOLERANCE", "baselines", "chosen_gains", "compare",
+           "core_step_us", "document", "json_value", "metrics", "recorded", "recorded_positions",
            "run", "side_by_side", "step_times", "table", "tasks", "trajectories_path",
            "trajectory_key", "tune", "write"]
