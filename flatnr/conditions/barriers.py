@@ -170,12 +170,8 @@ class HalfPlane(Barrier):
 
     def __init__(self, normal, offset, *, gains=None):
         super().__init__(gains=gains)
-        if isinstance(normal, str | dict | set | frozenset) or not hasattr(normal, "__len__") \
-                or len(normal) == 0:
-            raise ParameterError("normal", f"give the normal's components, e.g. (1, 0), got "
-                                           f"{normal!r}")
-        self.normal = tuple(require_number(f"normal[{i}]", c, "give finite components",
-                                           positive=False) for i, c in enumerate(normal))
+        self.normal = _vector("normal", normal, "the normal's components, e.g. (1, 0)",
+                              "give finite components")
         if not any(self.normal):
             raise ParameterError("normal", "must not be zero; give the direction of the safe "
                                            "side, e.g. (1, 0) for p_x >= -offset")
@@ -216,12 +212,8 @@ class Disc(Barrier):
 
     def __init__(self, centre, radius, *, gains=None):
         super().__init__(gains=gains)
-        if isinstance(centre, str | dict | set | frozenset) or not hasattr(centre, "__len__") \
-                or len(centre) == 0:
-            raise ParameterError("centre", f"give the centre's coordinates, e.g. (2, 2), got "
-                                           f"{centre!r}")
-        self.centre = tuple(require_number(f"centre[{i}]", c, "give finite coordinates [m]",
-                                           positive=False) for i, c in enumerate(centre))
+        self.centre = _vector("centre", centre, "the centre's coordinates, e.g. (2, 2)",
+                              "give finite coordinates [m]")
         self.radius = require_number("radius", radius, "give the radius [m] > 0")
         for name, value in (("radius", self.radius), ("centre", max(map(abs, self.centre)))):
             if not math.isfinite(value * value):
@@ -238,6 +230,16 @@ class Disc(Barrier):
     def function(self, y):
         return (sum((c - sp.nsimplify(o)) ** 2 for c, o in zip(y, self.centre, strict=True))
                 - sp.nsimplify(self.radius) ** 2)
+
+
+def _vector(name, value, what, finite):
+    """``value`` as a non-empty tuple of finite floats, else ParameterError naming ``name``
+    (``what`` says what to give, ``finite`` what a bad component needs)."""
+    if isinstance(value, str | dict | set | frozenset) or not hasattr(value, "__len__") \
+            or len(value) == 0:
+        raise ParameterError(name, f"give {what}, got {value!r}")
+    return tuple(require_number(f"{name}[{i}]", c, finite, positive=False)
+                 for i, c in enumerate(value))
 
 
 def _barriers(barriers):

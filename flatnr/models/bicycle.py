@@ -61,21 +61,29 @@ CORRECTIONS = {
 }
 """The reading and corrections of eq. (dynbicycleNRflat) under which it equals "flat"."""
 
-model = FlatModel(
-    "bicycle",
-    states=(p_x, p_y, theta, v, delta),
-    inputs=(a, omega_delta),
-    dynamics=(v * sp.cos(theta), v * sp.sin(theta), v / l * sp.tan(delta), a, omega_delta),
-    flat_output=(p_x, p_y),
-    parametrisation={
-        p_x: y_1,
-        p_y: y_2,
-        theta: sp.atan2(dy_2, dy_1),
-        v: _speed,
-        delta: sp.atan(l * _q / _speed**3),
-        a: _acceleration,
-        omega_delta: l * _speed * (_q_dot * _speed**2 - 3 * _q * _acceleration * _speed)
-        / (_speed**6 + l**2 * _q**2),
-    },
-    parameters={l: (2.0, "m")},
-)
+def declare(name, wheelbase, parameters):
+    """The bicycle of eq. (bicycle) with the wheelbase ``wheelbase`` (a sympy expression of
+    the ``parameters``, ``{symbol: (value, unit)}``) and its Φ (§IV-B): the state
+    (p_x, p_y, θ, v, δ), the inputs (a, ω_δ) and the flat output (p_x, p_y)."""
+    return FlatModel(
+        name,
+        states=(p_x, p_y, theta, v, delta),
+        inputs=(a, omega_delta),
+        dynamics=(v * sp.cos(theta), v * sp.sin(theta), v / wheelbase * sp.tan(delta), a,
+                  omega_delta),
+        flat_output=(p_x, p_y),
+        parametrisation={
+            p_x: y_1,
+            p_y: y_2,
+            theta: sp.atan2(dy_2, dy_1),
+            v: _speed,
+            delta: sp.atan(wheelbase * _q / _speed**3),
+            a: _acceleration,
+            omega_delta: wheelbase * _speed * (_q_dot * _speed**2 - 3 * _q * _acceleration
+                                               * _speed) / (_speed**6 + wheelbase**2 * _q**2),
+        },
+        parameters=parameters,
+    )
+
+
+model = declare("bicycle", l, {l: (2.0, "m")})

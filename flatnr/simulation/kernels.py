@@ -41,6 +41,23 @@ import numpy as np
 from numba import njit, prange
 '''
 
+_ACCEPT = '''        if not ({y_finite}):
+            {save_last}
+            return 2, n + 1, found, math.sqrt(error), math.sqrt(worst)
+        product = singular({y}{p})
+        if not abs(product) >= tolerance:
+            {save_last}
+            return 3, n + 1, found, math.sqrt(error), math.sqrt(worst)
+        {z} = {y}
+        if product * previous < 0:
+            if found < crossings.shape[0]:
+                crossings[found] = n + 1
+            found += 1
+        previous = product
+'''
+"""A step of both loops: z_(n+1) = y once it is finite and off the singular set; the
+sign changes of the singular product counted."""
+
 _KERNEL = '''
 
 @njit(cache=True, error_model="numpy")
@@ -70,20 +87,7 @@ def euler(z, {ahead}, r, start, alpha, T, dt, tolerance, parameters, samples, cr
 {steps_line}    for n in range(steps):
 {reference_n}        {d}, = field({z}, {r_ahead_n}, alpha, T{p})
         {y} = {z_plus_d_field}
-        if not ({y_finite}):
-            {save_last}
-            return 2, n + 1, found, math.sqrt(error), math.sqrt(worst)
-        product = singular({y}{p})
-        if not abs(product) >= tolerance:
-            {save_last}
-            return 3, n + 1, found, math.sqrt(error), math.sqrt(worst)
-        {z} = {y}
-        if product * previous < 0:
-            if found < crossings.shape[0]:
-                crossings[found] = n + 1
-            found += 1
-        previous = product
-        if keep:
+{accept}        if keep:
             {store_n}
         if track:
             error = {error_n}
@@ -143,20 +147,7 @@ def real(z, r_ahead, r, start, alpha, T, dt, tolerance, parameters, plant_parame
             break
         {dx}, = plant({x}, {v}{q})
 {extension_m}        {y} = {z_plus_d}
-{clip_y}{windup}        if not ({y_finite}):
-            {save_last}
-            return 2, n + 1, found, math.sqrt(error), math.sqrt(worst)
-        product = singular({y}{p})
-        if not abs(product) >= tolerance:
-            {save_last}
-            return 3, n + 1, found, math.sqrt(error), math.sqrt(worst)
-        {z} = {y}
-        if product * previous < 0:
-            if found < crossings.shape[0]:
-                crossings[found] = n + 1
-            found += 1
-        previous = product
-    return 0, steps, found, math.sqrt(error), math.sqrt(worst)
+{clip_y}{windup}{accept}    return 0, steps, found, math.sqrt(error), math.sqrt(worst)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -298,7 +289,7 @@ def _euler_source(model, reference=None):
                      steps_line="",
                      reference_n=f"        {', '.join(q)}, = position(n * dt + T)\n",
                      r_ahead_n=", ".join(q))
-    return _KERNEL.format(**fields, **ahead)
+    return _KERNEL.format(**fields, **ahead, accept=_ACCEPT.format(**fields))
 
 
 def _real_source(model, plant):
@@ -344,7 +335,7 @@ def _real_source(model, plant):
                      f"{fields['p']})\n" if e else ""),
         clip_y="".join(clip(y[i], inputs + i, False) for i in range(rows)),
         windup=windup)
-    return _REAL.format(**fields)
+    return _REAL.format(**fields, accept=_ACCEPT.format(**fields))
 
 
 def _model_source(model, controller):

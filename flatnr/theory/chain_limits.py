@@ -74,6 +74,13 @@ def _alpha_at_root(k, root, T):
     return -root ** (k + 2) * T ** (k + 1) / (math.factorial(k + 1) * _series(k, root * T))
 
 
+def _sinusoid_arguments(k, alpha, T, omega):
+    """The checked chain order, speedup, horizon and frequency."""
+    return (_order(k), _positive("alpha", alpha, "the speedup; the paper takes 100 and 30"),
+            _positive("T", T, "the prediction horizon in seconds; the paper takes 0.02 and 0.8"),
+            _positive("omega", omega, "the reference's angular frequency in rad/s"))
+
+
 def steady_errors(k, alpha, T, omega):
     """Steady error amplitudes of the order-k chain tracking a sinusoid, per unit amplitude.
 
@@ -113,10 +120,7 @@ def steady_errors(k, alpha, T, omega):
         If ``k`` is not an integer >= 0, or an entry of ``alpha``, ``T`` or ``omega`` is not
         finite and positive.
     """
-    k = _order(k)
-    alpha = _positive("alpha", alpha, "the speedup; the paper takes 100 and 30")
-    T = _positive("T", T, "the prediction horizon in seconds; the paper takes 0.02 and 0.8")
-    omega = _positive("omega", omega, "the reference's angular frequency in rad/s")
+    k, alpha, T, omega = _sinusoid_arguments(k, alpha, T, omega)
     s = 1j * omega
     gain = alpha * math.factorial(k + 1) / T ** (k + 1)
     denominator = s ** (k + 2) + gain * _series(k, s * T)
@@ -136,16 +140,8 @@ def leading_order_errors(k, alpha, T, omega):
 
     Parameters
     ----------
-    k : int
-        Derivative order of the flat chain (>= 0).
-    alpha : float or array_like
-        Speedup α > 0 [1/s].
-    T : float or array_like
-        Prediction horizon T > 0 [s].
-    omega : float or array_like
-        Angular frequency ω > 0 of the reference [rad/s].
-
-    ``alpha``, ``T`` and ``omega`` broadcast together.
+    k, alpha, T, omega
+        As in :func:`steady_errors` (they broadcast together).
 
     Returns
     -------
@@ -157,10 +153,7 @@ def leading_order_errors(k, alpha, T, omega):
     ParameterError
         As :func:`steady_errors`.
     """
-    k = _order(k)
-    alpha = _positive("alpha", alpha, "the speedup; the paper takes 100 and 30")
-    T = _positive("T", T, "the prediction horizon in seconds; the paper takes 0.02 and 0.8")
-    omega = _positive("omega", omega, "the reference's angular frequency in rad/s")
+    k, alpha, T, omega = _sinusoid_arguments(k, alpha, T, omega)
     scale = omega ** (k + 2) * T ** (k + 1) / math.factorial(k + 1)
     return _result(scale * np.abs(1 / alpha - T / (k + 2))), _result(scale / alpha)
 
