@@ -62,10 +62,15 @@ from .theory import (
 )
 
 
+SUBPACKAGES = ("system", "theory", "conditions", "simulation", "models", "paper", "interop",
+               "comparison", "cli")
+"""The book's parts, bottom layer first."""
+
+
 def __getattr__(name):
-    """A module of the API page by its old name (``flatnr.barriers``), imported on first
-    use."""
-    if name in aliases.MOVED:
+    """A subpackage, or a module of the API page by its old name (``flatnr.barriers``),
+    imported on first use."""
+    if name in aliases.MOVED or name in SUBPACKAGES:
         return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 

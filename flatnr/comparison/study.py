@@ -50,7 +50,7 @@ FINE_STEP = 1e-3
 CONTROLLERS = ("nr", "pure-pursuit", "stanley", "lqr", "mpc", "nmpc")
 """The controllers :func:`compare` runs by default, by :data:`flatnr.baselines.BASELINES`
 name."""
-RECORDED = Path(__file__).resolve().parents[1] / "comparison" / "results.json"
+RECORDED = Path(__file__).resolve().parents[2] / "comparison" / "results.json"
 """The recorded comparison the book shows (written only by ``python -m flatnr compare
 --record``)."""
 OUTPUT = Path("out") / "comparison" / "results.json"

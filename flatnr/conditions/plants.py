@@ -36,9 +36,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import sympy as sp
 
 from ..errors import ParameterError, require_number
-from ..system.model import FlatModel, initial_keyword
+from ..system.model import FlatModel
+from ..system.names import find, initial_keyword
 
 WINDUP = ("none", "clamp", "reinit")
 """The anti-windup rules of the controller's integrators (see the module docstring)."""
@@ -183,22 +185,18 @@ def conditions(model, dt, *, limits=None, windup="none", noise=None, seed=None, 
     """
     inputs = [u.name for u in model.inputs]
     states = [initial_keyword(c)[:-1] for c in model.states]
-    extended = {initial_keyword(c)[:-1]: model.inputs.index(c)
-                for c in model.chain.z[len(model.states):] if c in model.inputs}
     count = len(inputs) + len(states)
     low, high, limited = np.full(count, -math.inf), np.full(count, math.inf), {}
     if limits is not None and not isinstance(limits, dict):
         raise ParameterError("limits", f"give a dict {{name: (low, high)}}, got {limits!r}")
-    for name, value in (limits or {}).items():
-        if name in inputs:
-            index = inputs.index(name)
-        elif name in extended:
-            index = extended[name]
-        elif name in states:
-            index = len(inputs) + states.index(name)
+    for key, value in (limits or {}).items():
+        component = find(key, (*model.inputs, *model.states), "limits",
+                         f"an input or a state of the {model.name}")
+        name = key.name if isinstance(key, sp.Symbol) else key
+        if component in model.inputs:
+            index = model.inputs.index(component)
         else:
-            raise ParameterError("limits", f"{name!r} is neither an input nor a state of the "
-                                           f"{model.name}; use {', '.join(inputs + states)}")
+            index = len(inputs) + model.states.index(component)
         if index in limited.values():
             raise ParameterError("limits", f"{name!r} is limited twice")
         low[index], high[index] = _pair(name, value)
@@ -209,13 +207,13 @@ def conditions(model, dt, *, limits=None, windup="none", noise=None, seed=None, 
     sigma = np.zeros(len(states))
     if noise is not None and not isinstance(noise, dict):
         raise ParameterError("noise", f"give a dict {{state: sigma}}, got {noise!r}")
-    for name, value in (noise or {}).items():
-        if name not in states:
-            raise ParameterError("noise", f"{name!r} is not a measured state of the "
-                                          f"{model.name}; use {', '.join(states)}")
-        sigma[states.index(name)] = require_number(name, value, "give a standard deviation "
-                                                   ">= 0", positive=False)
-        if sigma[states.index(name)] < 0:
+    for key, value in (noise or {}).items():
+        index = model.states.index(find(key, model.states, "noise",
+                                        f"a measured state of the {model.name}"))
+        name = key.name if isinstance(key, sp.Symbol) else key
+        sigma[index] = require_number(name, value, "give a standard deviation >= 0",
+                                      positive=False)
+        if sigma[index] < 0:
             raise ParameterError("noise", f"the sigma of {name!r} must be >= 0, got {value!r}")
     delay = require_number("delay", delay, "give the actuation delay in seconds, >= 0",
                            positive=False)
@@ -229,6 +227,23 @@ def conditions(model, dt, *, limits=None, windup="none", noise=None, seed=None, 
         seed = seed if np.ndim(seed) else check_seed(seed)
     return Conditions(low=low, high=high, windup=WINDUP.index(windup), sigma=sigma, seed=seed,
                       delay=round(delay / dt), plant=plant, limited=limited)
+
+
+def check_start(model, conditions, z0):
+    """ParameterError naming the initial value of a limited state that starts outside its
+    limits (the plant could never have been there; :func:`flatnr.barriers.check_start` refuses
+    a start outside a barrier's safe set the same way)."""
+    offset = len(model.inputs)
+    for name, index in conditions.limited.items():
+        if index < offset:
+            continue
+        state = model.states[index - offset]
+        value = z0[model.chain.z.index(state)]
+        low, high = conditions.low[index], conditions.high[index]
+        if not low <= value <= high:
+            raise ParameterError(initial_keyword(state), f"starts at {value:g}, outside the "
+                                 f"limits [{low:g}, {high:g}] of {name!r}; start inside them "
+                                 f"or widen the limits")
 
 
 def check_delay(conditions, steps, delay, dt):

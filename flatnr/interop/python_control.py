@@ -24,7 +24,7 @@ from ..errors import ParameterError, TrajectoryError, require_number
 from ..simulation.run import arguments
 from ..symbols import t
 from ..system.catalogue import get_model
-from ..system.model import initial_keyword
+from ..system.names import initial_keyword
 from ..system.references import Reference, constant
 
 _NO_STEP = math.ulp(0.0)

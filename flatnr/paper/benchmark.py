@@ -69,7 +69,7 @@ REAL_NOISE = {"px": 0.01, "py": 0.01}
 """Its measurement noise: σ [m] on the measured rear-axle position."""
 REAL_WORKERS = (1, 2)
 """Its worker counts: the threads of the compiled batch kernel."""
-RECORDED = Path(__file__).resolve().parents[1] / "bench" / "results.json"
+RECORDED = Path(__file__).resolve().parents[2] / "bench" / "results.json"
 """The recorded benchmark the book shows (written only with ``--record``)."""
 OUTPUT = Path("out") / "bench" / "results.json"
 """Where a run writes its table by default."""
@@ -259,7 +259,7 @@ print(json.dumps(result))
 
 def _environment(directory):
     environment = dict(os.environ, FLATNR_CACHE=directory)
-    root = str(Path(__file__).resolve().parents[1])
+    root = str(Path(__file__).resolve().parents[2])
     environment["PYTHONPATH"] = os.pathsep.join(filter(None, [root,
                                                              environment.get("PYTHONPATH")]))
     return environment

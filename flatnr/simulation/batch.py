@@ -1,12 +1,14 @@
 """Many Euler runs of one closed loop, compiled and in parallel over the runs (§V)."""
 
+import multiprocessing
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..conditions import plants
 from ..errors import ParameterError, require_number
-from ..system.model import FlatModel, initial_keyword
+from ..system.model import FlatModel
+from ..system.names import initial_keyword
 from ..system.references import Reference
 from . import kernels
 from .montecarlo import chunk_size, run_chunks
@@ -78,7 +80,7 @@ _RESULTS = ("final_error", "max_error", "diverged", "singular", "failure_time")
 
 
 def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, controller="flat",
-                   after=20.0, limits=None, windup="none", noise=None, seed=None, delay=0.0,
+                   after=None, limits=None, windup="none", noise=None, seed=None, delay=0.0,
                    plant=None, executor=None, chunk=None, **initial):
     """Many Euler runs of one closed loop, compiled and in parallel over the runs (§V).
 
@@ -88,8 +90,9 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         As in :func:`flatnr.simulate`.
     alpha, T : float or array_like, shape (runs,)
         Speedups and horizons [s].
-    after : float
-        Start of the window of the maximum error [s].
+    after : float, optional
+        Start of the window of the maximum error [s], in [0, t_final]; default 20 s (the
+        paper's window of its 100 s runs), or t_final / 5 for a run shorter than 20 s.
     limits, windup, noise, delay, plant
         Real conditions, as in :func:`flatnr.simulate` (a plant must be a FlatModel).
     seed : int or array_like of int, shape (runs,), optional
@@ -138,10 +141,10 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
                                                   f"{lengths}; give one value per run") from None
     model, reference, alpha, T, dt, t_final = arguments(
         model, reference, arrays.pop("alpha"), arrays.pop("T"), dt, t_final, controller)
-    after = require_number("after", after, "the start of the max-error window",
-                           positive=False)
-    if after < 0:
-        raise ParameterError("after", f"must be >= 0, got {after}")
+    after = (t_final / 5 if t_final < 20.0 else 20.0) if after is None else \
+        require_number("after", after, "the start of the max-error window", positive=False)
+    if not 0 <= after <= t_final:
+        raise ParameterError("after", f"must be in [0, t_final = {t_final:g}] s, got {after}")
     if chunk is not None:
         chunk_size(1, chunk)
     chain = model.chain
@@ -160,6 +163,8 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
     conditions = plants.conditions(model, dt, limits=limits, windup=windup, noise=noise,
                                    seed=seed, delay=delay, plant=plant)
     plants.check_delay(conditions, steps, delay, dt)
+    for start_state in starts.values():
+        plants.check_start(model, conditions, start_state)
     if isinstance(conditions.plant, plants.Plant):
         raise ParameterError("plant", "simulate_batch runs compiled plants only (a FlatModel); "
                                       "use flatnr.simulate for a flatnr.plants.Plant")
@@ -211,13 +216,16 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
                    np.empty(len(members)), np.empty(len(members)),
                    np.empty((len(members), len(chain.z))))
         grids = blocks.reshape(len(chosen), steps + 1, chain.m)
+        serial = "serial_" if multiprocessing.parent_process() is not None else ""
         if seeds is None:
-            kernel.batch(z0[members], grids, block[members] - first, alpha[members],
+            getattr(kernel, f"{serial}batch")(
+                z0[members], grids, block[members] - first, alpha[members],
                          T[members], dt, r, start, SINGULAR_TOLERANCE,
                          model.numeric.parameter_array, *outputs)
         else:
             saturation = np.zeros((len(members), len(conditions.low)), dtype=np.int64)
-            kernel.batch_real(z0[members], grids, block[members] - first, alpha[members],
+            getattr(kernel, f"{serial}batch_real")(
+                z0[members], grids, block[members] - first, alpha[members],
                               T[members], dt, r, start, SINGULAR_TOLERANCE,
                               model.numeric.parameter_array, target.numeric.parameter_array,
                               conditions.low, conditions.high, conditions.windup,

@@ -189,6 +189,15 @@ def grid(times, out):
         {store}
 '''
 
+def _serial(source):
+    """The ``batch`` functions of ``source`` as ``serial_batch…``: one run after another
+    (``range`` for ``prange``), for a worker process of an executor, where the executor
+    already runs in parallel and a forked worker must not touch the OpenMP threads its
+    parent started."""
+    return (source.replace(", parallel=True", "").replace("def batch", "def serial_batch")
+            .replace("prange(", "range(").replace(" (prange)", " (one after another)"))
+
+
 _LOADED = {}
 """Imported generated modules by file name."""
 _BY_KEY = {}
@@ -335,7 +344,9 @@ def _real_source(model, plant):
                      f"{fields['p']})\n" if e else ""),
         clip_y="".join(clip(y[i], inputs + i, False) for i in range(rows)),
         windup=windup)
-    return _REAL.format(**fields, accept=_ACCEPT.format(**fields))
+    source = _REAL.format(**fields, accept=_ACCEPT.format(**fields))
+    return source + _serial(source[source.index("\n\n@njit(cache=True, error_model=\"numpy\", "
+                                                 "parallel=True)\ndef batch_real("):])
 
 
 def _model_source(model, controller):
@@ -350,7 +361,8 @@ def kernel_source(model, controller):
     """The generated module of ``model`` under ``controller``: the parts of
     ``_model_source``, ``euler`` and ``batch``."""
     return (_HEADER.format(what=f"the {model.name} under the {controller!r} controller")
-            + _model_source(model, controller) + _euler_source(model) + _BATCH)
+            + _model_source(model, controller) + _euler_source(model) + _BATCH
+            + _serial(_BATCH))
 
 
 def real_source(model, controller, plant):

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..conditions.plants import SEED_LIMIT
 from ..errors import ParameterError, TrajectoryError, require_count, require_number
-from ..system.model import FlatModel, _parameter_value, initial_keyword
+from ..system.model import FlatModel, _parameter_value
+from ..system.names import canonical_initial, initial_keyword
 from ..system.references import Reference
 from .run import _initial_state, arguments, simulate
 
@@ -206,6 +207,13 @@ def _draw_bounds(model, reference, parameters, initial, options):
     pairs = {name: spread for name, spread in initial.items()
              if isinstance(spread, tuple | list)}
     nominal = None
+    flat = {initial_keyword(c) for c in model.flat_output if c in model.chain.z}
+    relative = sorted(name for name in initial if name in flat and name not in pairs)
+    if reference.start is None and relative:
+        raise ParameterError(relative[0], f"a spread ±{initial[relative[0]]} needs a nominal "
+                                          f"start, and the reference {reference.name!r} has "
+                                          f"none; give {relative[0]} as (low, high), or build "
+                                          f"the reference with start=(…)")
     if len(pairs) < len(initial):
         fixed = {name: value for name, value in options.items() if name in keywords}
         starts = {name: _bounds(name, spread, None, False)[0] for name, spread in pairs.items()}
@@ -269,14 +277,16 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         ``{name: spread}``: each run's value of the parameter ``name`` is uniform in
         ``nominal × (1 ± spread)`` (``{"l": 0.2}``: the wheelbase ±20 %, spread in [0, 1)),
         or ``{name: (low, high)}`` in those bounds. Each drawn value is a model of its own
-        (:meth:`flatnr.FlatModel.with_parameters`), whose code is generated and compiled
-        once (seconds per value, in the worker that runs it); the runs are sorted by
-        their values before they are chunked, so that equal values share one model.
+        (:meth:`flatnr.FlatModel.with_parameters`); the parameter values are run-time
+        arguments of the compiled code, so a draw compiles nothing new. The runs are sorted
+        by their values before they are chunked, so that equal values share one model.
     initial : dict, optional
         ``{keyword: spread}``: each run's initial value (a keyword of :func:`flatnr.simulate`,
         ``px0`` …) is uniform in ``nominal ± spread`` (absolute, in the state's unit), the
         nominal being what :func:`flatnr.simulate` would start from; or
-        ``{keyword: (low, high)}``.
+        ``{keyword: (low, high)}``, which a component of the flat output needs when the
+        reference has no start (an expression reference built without ``start=``). The keys
+        follow :mod:`flatnr.system.names` (``px0`` or ``p_x0``).
     plant_parameters : dict, optional
         ``{name: spread}`` or ``{name: (low, high)}`` as ``parameters``, drawn for the plant
         alone: the controller keeps ``model`` (its nominal values, or the run's draw of
@@ -288,9 +298,10 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
         t_final / 5 (20 s of the paper's 100 s).
     executor : concurrent.futures.Executor, optional
         None runs serially here; otherwise the runs are sent in chunks through
-        ``executor.map``: a ``ProcessPoolExecutor(2, mp_context=
-        multiprocessing.get_context("forkserver"))`` (not a plain fork: numba's OpenMP
-        threads make forking unsafe), or on a cluster dask.distributed,
+        ``executor.map``: a ``concurrent.futures.ProcessPoolExecutor()`` (any start method:
+        a worker runs its runs one after another, so a forked worker never touches the
+        OpenMP threads of its parent), a ``ThreadPoolExecutor``, or on a cluster
+        dask.distributed,
         ``distributed.Client(...).get_executor()``, whose workers need ``FLATNR_CACHE``.
     chunk : int, optional
         Runs per chunk (default: the runs in about ``CHUNKS`` chunks).
@@ -340,7 +351,9 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
     if not 0 <= after <= t_final:
         raise ParameterError("after", f"must be in [0, t_final = {t_final:g}] s, got {after}")
     size = chunk_size(runs, chunk)
-    parameters, initial = _spreads("parameters", parameters), _spreads("initial", initial)
+    parameters = _spreads("parameters", parameters)
+    initial = canonical_initial(model.chain.z, _spreads("initial", initial))
+    options = canonical_initial(model.chain.z, options)
     plant_parameters = _spreads("plant_parameters", plant_parameters)
     if plant_parameters and "plant" in options:
         raise ParameterError("plant_parameters", "draws the parameters of a plant of the "

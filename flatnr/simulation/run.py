@@ -16,7 +16,8 @@ import numpy as np
 from ..conditions import plants
 from ..errors import ParameterError, TrajectoryError, require_number
 from ..system import catalogue
-from ..system.model import FlatModel, initial_keyword
+from ..system.model import FlatModel
+from ..system.names import canonical_initial, initial_keyword
 from ..system.references import Reference, get_reference
 from . import kernels
 
@@ -233,6 +234,7 @@ class Simulation:
 def _initial_state(model, reference, initial):
     """z0 from the keywords ``initial``, the paper's defaults and the reference's start."""
     chain = model.chain
+    initial = canonical_initial(chain.z, initial)
     allowed = [initial_keyword(c) for c in chain.z]
     unknown = sorted(set(initial) - set(allowed))
     if unknown:
@@ -522,6 +524,7 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
     z0 = _initial_state(model, reference, initial)
     steps = _steps(t_final, dt, len(z0))
     plants.check_delay(conditions, steps, delay, dt)
+    plants.check_start(model, conditions, z0)
     if barriers is not None:
         safety.check_start(model, barriers, z0)
     extra = {}

@@ -61,8 +61,10 @@ def source_version():
     global _SOURCE_VERSION
     if _SOURCE_VERSION is None:
         digest = hashlib.sha256()
-        for path in sorted(Path(__file__).parent.glob("*.py")):
-            digest.update(path.name.encode() + b"\0" + path.read_bytes())
+        package = Path(__file__).resolve().parents[1]
+        for path in sorted(package.rglob("*.py")):
+            digest.update(path.relative_to(package).as_posix().encode() + b"\0"
+                          + path.read_bytes())
         _SOURCE_VERSION = digest.hexdigest()
     return _SOURCE_VERSION
 

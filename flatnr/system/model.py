@@ -27,6 +27,7 @@ from ..symbols import (
 from . import cache
 from .chain import FlatChain
 from .controllers import Controllers
+from .names import initial_keyword  # noqa: F401 (where it was defined before names)
 from .numeric import NumericModel
 
 CHECK_POINTS = 24
@@ -512,8 +513,3 @@ class FlatModel:
                           states=[c.name for c in chain.z],
                           inputs=[c.name for c in chain.controls],
                           outputs=[f"y[{i}]" for i in range(m)])
-
-
-def initial_keyword(component):
-    """The initial-value keyword of a component of z: its name without "_", then 0."""
-    return component.name.replace("_", "") + "0"
