@@ -61,7 +61,6 @@ from .theory import (
     trivial_system,
 )
 
-
 SUBPACKAGES = ("system", "theory", "conditions", "simulation", "models", "paper", "interop",
                "comparison", "cli")
 """The book's parts, bottom layer first."""
