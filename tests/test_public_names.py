@@ -60,6 +60,7 @@ def test_every_earlier_module_path_is_the_module_itself(old):
 
 def test_a_module_below_a_moved_package_is_not_loaded_twice():
     from flatnr.baselines import mpc
+
     from flatnr.comparison.baselines import mpc as moved
 
     assert mpc is moved
