@@ -27,6 +27,7 @@ from ..symbols import (
 from . import cache
 from .chain import FlatChain
 from .controllers import Controllers
+from .declaration import symbol_sequence
 from .numeric import NumericModel
 
 CHECK_POINTS = 24
@@ -43,18 +44,6 @@ def _rows(values, count):
     """A lambdified tuple of outputs as an array (outputs, count)."""
     return np.array([np.broadcast_to(np.asarray(value, dtype=float), (count,))
                      for value in values])
-
-
-def _symbols(name, values):
-    try:
-        symbols = tuple(values)
-    except TypeError:
-        raise ParameterError(name, f"give a sequence of sympy Symbols, got {values!r}") from None
-    for symbol in symbols:
-        if not isinstance(symbol, sp.Symbol):
-            raise ParameterError(name, f"{symbol!r} is not a sympy Symbol; declare it with "
-                                       f"sympy.Symbol(...)")
-    return symbols
 
 
 def _matrix(name, values, rows):
@@ -134,8 +123,8 @@ class FlatModel:
         if not isinstance(name, str) or not name.strip():
             raise ParameterError("name", f"give the model a non-empty name, got {name!r}")
         self.name = name
-        self.states = _symbols("states", states)
-        self.inputs = _symbols("inputs", inputs)
+        self.states = symbol_sequence("states", states)
+        self.inputs = symbol_sequence("inputs", inputs)
         self.dynamics = _matrix("dynamics", dynamics, "state")
         self.flat_output = _matrix("flat_output", flat_output, "input")
         self.parameters = self._checked_parameters(parameters)

@@ -1,0 +1,236 @@
+"""The derivation's working state (:mod:`flatnr.system.derivation`): the declaration
+checked, the equations ``L_j(x, u, …) - y^(j) = 0`` of each level, what is determined.
+
+The flat output is differentiated along the dynamics, ``y^(j) = L_j(x, u, u̇, …)`` (a
+derivative of an input, ``u^(k)``, is a new unknown); what is determined is kept as a
+symbol (so its sympy assumptions still count), and equations are compared with zero at
+random points rather than simplified to it.
+"""
+
+import itertools
+import re
+
+import numpy as np
+import sympy as sp
+
+from ..errors import ParameterError
+from ..symbols import flat_output_derivative
+from .declaration import symbol_sequence
+
+POINTS = 200
+"""Random points of the numeric checks (identically zero, assumptions of a branch)."""
+_SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+_SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+_DOTS = {1: "\u1e8f", 2: "\u00ff"}
+_NAME = re.compile(r"y_(\d+)(?:\^\((\d+)\))?")
+
+
+def _show_name(match):
+    index, order = match.group(1).translate(_SUBSCRIPTS), int(match.group(2) or 0)
+    if order == 0:
+        return f"y{index}"
+    if order in _DOTS:
+        return f"{_DOTS[order]}{index}"
+    return f"y{index}⁽{str(order).translate(_SUPERSCRIPTS)}⁾"
+
+
+def show(expression):
+    """``expression`` in one line, ``y_2^(1)`` written ``ẏ₂``."""
+    return _NAME.sub(_show_name, sp.sstr(expression))
+
+
+def simplified(expression):
+    """sympy's simplification, multiple angles written out again (sin 2q = 2 sin q cos q):
+    the patterns below look for sin q and cos q."""
+    expression = sp.sympify(expression)
+    if expression.is_number or expression.is_Symbol:
+        return expression
+    expression = sp.simplify(expression)
+    return sp.expand_trig(expression) if expression.has(sp.sin, sp.cos, sp.tan) else expression
+
+
+def _random_values(symbols, rng):
+    values = []
+    for symbol in symbols:
+        if symbol.is_positive or symbol.is_nonnegative:
+            values.append(rng.uniform(0.5, 2.0, POINTS))
+        elif symbol.is_negative or symbol.is_nonpositive:
+            values.append(rng.uniform(-2.0, -0.5, POINTS))
+        else:
+            values.append(rng.uniform(-2.0, 2.0, POINTS))
+    return values
+
+
+def evaluate(expression, seed=0):
+    """``expression`` at random values of its symbols (an array, NaN where undefined)."""
+    symbols = sorted(expression.free_symbols, key=lambda s: s.name)
+    function = sp.lambdify(symbols, expression, "numpy")
+    with np.errstate(all="ignore"):
+        value = np.asarray(function(*_random_values(symbols, np.random.default_rng(seed))))
+    value = np.broadcast_to(value, (POINTS,))
+    if np.iscomplexobj(value):
+        value = np.where(np.abs(value.imag) > 1e-12, np.nan, value.real)
+    return value.astype(float)
+
+
+class Problem:
+    """The declaration: states, inputs, dynamics, flat output, parameters, checked."""
+
+    def __init__(self, states, inputs, dynamics, flat_output, parameters):
+        self.states = symbol_sequence("states", states)
+        self.inputs = symbol_sequence("inputs", inputs)
+        self.parameters = symbol_sequence("parameters", parameters)
+        self.dynamics = expression_sequence("dynamics", dynamics)
+        self.flat_output = expression_sequence("flat_output", flat_output)
+        n, m = len(self.states), len(self.inputs)
+        if not n or not m:
+            raise ParameterError("states" if not n else "inputs",
+                                 "give at least one state and one input")
+        if len(self.dynamics) != n:
+            raise ParameterError("dynamics", f"give one expression per state ({n}), got "
+                                             f"{len(self.dynamics)}")
+        if len(self.flat_output) != m:
+            raise ParameterError("flat_output", f"a flat output has as many components as "
+                                                f"there are inputs ({m}), got "
+                                                f"{len(self.flat_output)}")
+        declared = self.states + self.inputs + self.parameters
+        names = [s.name for s in declared]
+        twice = sorted({name for name in names if names.count(name) > 1})
+        if twice:
+            raise ParameterError("states", f"the names {twice} are declared twice")
+        for part, expressions, allowed in (
+                ("dynamics", self.dynamics, set(declared)),
+                ("flat_output", self.flat_output, set(self.states + self.parameters))):
+            extra = set().union(*(e.free_symbols for e in expressions)) - allowed
+            if extra:
+                raise ParameterError(part, f"the symbols {sorted(s.name for s in extra)} are "
+                                           f"not declared; add them to parameters=")
+        self.derivatives = {(u, 0): u for u in self.inputs}
+
+    def input_derivative(self, u, k):
+        """The unknown ``u^(k)``."""
+        if (u, k) not in self.derivatives:
+            self.derivatives[(u, k)] = sp.Symbol(f"{u.name}^({k})", real=True)
+        return self.derivatives[(u, k)]
+
+    def differentiate(self, expression, order):
+        """d/dt of ``expression`` (in x, u, …, u^(order-1)) along the dynamics."""
+        result = sum(sp.diff(expression, x) * f
+                     for x, f in zip(self.states, self.dynamics, strict=True))
+        for u, k in itertools.product(self.inputs, range(order)):
+            symbol = self.input_derivative(u, k)
+            if expression.has(symbol):
+                result += sp.diff(expression, symbol) * self.input_derivative(u, k + 1)
+        return sp.expand_mul(result)
+
+
+def expression_sequence(name, values):
+    if isinstance(values, str):
+        raise ParameterError(name, f"give sympy expressions, not the string {values!r}")
+    try:
+        return tuple(sp.sympify(v) for v in values)
+    except (TypeError, sp.SympifyError):
+        raise ParameterError(name, f"give a sequence of sympy expressions, got {values!r}") \
+            from None
+
+
+class State:
+    """One branch of the solver: equations left, what is solved, the choices made."""
+
+    def __init__(self, problem):
+        self.problem = problem
+        self.level = -1
+        self.lhs = list(problem.flat_output)
+        self.equations = []
+        self.known = {}
+        """Determined unknowns, kept as symbols: {symbol: expression of y and known ones}."""
+        self.substituted = {}
+        """Unknowns solved in terms of other unknowns: {symbol: expression}."""
+        self.choices = []
+
+    def copy(self):
+        other = State.__new__(State)
+        other.__dict__.update(self.__dict__)
+        other.lhs, other.equations = list(self.lhs), list(self.equations)
+        other.known, other.substituted = dict(self.known), dict(self.substituted)
+        other.choices = list(self.choices)
+        return other
+
+    @property
+    def unknowns(self):
+        symbols = set(self.problem.states) | set(self.problem.derivatives.values())
+        return symbols - set(self.known) - set(self.substituted)
+
+    def unknowns_of(self, expression):
+        return expression.free_symbols & self.unknowns
+
+    def done(self):
+        wanted = self.problem.states + self.problem.inputs
+        return all(s in self.known or (s in self.substituted
+                                       and not self.unknowns_of(self.substituted[s]))
+                   for s in wanted)
+
+    def resolved(self):
+        """{symbol: expression of y and the parameters} of what is determined."""
+        values = {**self.known, **{s: e for s, e in self.substituted.items()
+                                   if not self.unknowns_of(e)}}
+        for _ in range(len(values) + 1):
+            changed = {s: e.xreplace(values) for s, e in values.items()}
+            if changed == values:
+                break
+            values = changed
+        return values
+
+    def vanishes(self, expression):
+        """Whether ``expression`` is identically zero (sympy, then random points)."""
+        expression = sp.sympify(expression)
+        if expression == 0:
+            return True
+        value = evaluate(expression.xreplace(self.resolved()))
+        finite = np.isfinite(value)
+        return finite.sum() >= 5 and bool(np.all(np.abs(value[finite]) < 1e-8))
+
+    def next_level(self):
+        self.level += 1
+        if self.level > 0:
+            self.lhs = [self.problem.differentiate(e, self.level) for e in self.lhs]
+        for i, expression in enumerate(self.lhs, start=1):
+            equation = simplified(self.without_known_angles(expression.xreplace(
+                self.substituted)) - flat_output_derivative(i, self.level))
+            self.equations.append(equation)
+
+    def solve(self, symbol, value):
+        """Record ``symbol = value`` and substitute it into what is left."""
+        value = simplified(value)
+        if self.unknowns_of(value):
+            self.substituted = {s: e.xreplace({symbol: value})
+                                for s, e in self.substituted.items()}
+            self.substituted[symbol] = value
+            self.equations = [simplified(e.xreplace({symbol: value})) for e in self.equations]
+        else:
+            self.determine(symbol, value)
+        self.equations = [e for e in self.equations if not self.vanishes(e)]
+
+    def determine(self, symbol, value):
+        """Record a determined unknown; sin, cos and tan of it leave the equations, sums of
+        angles with it expanded (sympy writes cos(atan2(b, a)) = a/sqrt(a² + b²) …)."""
+        self.known[symbol] = value
+        if any(e.has(sp.sin, sp.cos, sp.tan) for e in self.equations):
+            self.equations = [simplified(self.without_known_angles(e)) for e in self.equations]
+
+    def without_known_angles(self, expression):
+        """``expression`` with sin, cos, tan of the determined unknowns written out."""
+        values = {f(s): f(v) for s, v in self.known.items() for f in (sp.sin, sp.cos, sp.tan)}
+        atoms = {a for a in expression.atoms(sp.sin, sp.cos, sp.tan)
+                 if a.args[0].free_symbols & set(self.known)}
+        return expression.xreplace({a: sp.expand_trig(a).xreplace(values) for a in atoms})
+
+    def check_consistent(self):
+        for equation in self.equations:
+            if not self.unknowns_of(equation):
+                raise ParameterError(
+                    "flat_output", f"the derivatives of the flat output are not independent: "
+                    f"{show(equation)} = 0 at level {self.level}; this is not a flat output "
+                    f"of the dynamics")
+
+
