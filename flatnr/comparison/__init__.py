@@ -1,19 +1,23 @@
 """Against the usual trackers: flat NR beside pure pursuit, Stanley, LQR, MPC and NMPC.
 
 :mod:`~flatnr.comparison.baselines` (the trackers, one class a module),
-:mod:`~flatnr.comparison.tasks` (the tracking tasks and the tuning task) and
-:mod:`~flatnr.comparison.study` (one plant loop for everyone, the metrics, the tuning and the
-recording).
+:mod:`~flatnr.comparison.tasks` (the tracking tasks and the tuning task),
+:mod:`~flatnr.comparison.loop` (one plant loop for everyone and the metrics),
+:mod:`~flatnr.comparison.tuning` (the gains' sweep), :mod:`~flatnr.comparison.recording`
+(the recording the book reads) and :mod:`~flatnr.comparison.study` (the comparison's table).
 """
 
-from . import baselines, tasks
+from . import baselines, loop, recording, tasks, tuning
 from .study import (
     CHEAPER,
+    CONTROL_PERIOD,
     CONTROLLERS,
     GRIDS,
     METRICS,
     OUTPUT,
     RECORDED,
+    STORED_CONTROLLERS,
+    STORED_EVERY,
     TOLERANCE,
     Run,
     chosen_gains,
@@ -22,6 +26,7 @@ from .study import (
     document,
     json_value,
     metrics,
+    plant_field,
     recorded,
     recorded_positions,
     run,
@@ -34,8 +39,9 @@ from .study import (
     write,
 )
 
-__all__ = ["CHEAPER", "CONTROLLERS", "GRIDS", "METRICS", "OUTPUT", "RECORDED", "Run",
-           "TOLERANCE", "baselines", "chosen_gains", "compare",
-           "core_step_us", "document", "json_value", "metrics", "recorded", "recorded_positions",
-           "run", "side_by_side", "step_times", "table", "tasks", "trajectories_path",
-           "trajectory_key", "tune", "write"]
+__all__ = ["CHEAPER", "CONTROLLERS", "CONTROL_PERIOD", "GRIDS", "METRICS", "OUTPUT", "RECORDED",
+           "Run", "STORED_CONTROLLERS", "STORED_EVERY", "TOLERANCE", "baselines",
+           "chosen_gains", "compare", "core_step_us", "document", "json_value", "loop",
+           "metrics", "plant_field", "recorded", "recorded_positions", "recording", "run",
+           "side_by_side", "step_times", "table", "tasks", "trajectories_path",
+           "trajectory_key", "tune", "tuning", "write"]

@@ -1,5 +1,6 @@
-"""What the classic lateral laws share: the plant's names, the limits, the reference state
-from flatness, the speed PI and the steering servo (the comparison's common rules).
+"""What the classic lateral laws share: the reference state from flatness, the path on a
+grid, the speed PI and the steering servo (the comparison's common rules), and their base
+class :class:`LateralLaw`.
 
 Every baseline commands the dynamic bicycle's inputs (a, ω_δ) (§IV-B): a lateral law that
 gives a steering angle δ_cmd is turned into ω_δ by the first-order servo
@@ -13,34 +14,26 @@ import math
 
 import numpy as np
 
-from ...errors import ParameterError, require_number
+from ...errors import ParameterError
 from ...symbols import flat_output_derivatives
+from .base import Baseline, check_reference, gain
 
-STATES = ("p_x", "p_y", "theta", "v", "delta")
-"""The plant state the baselines read: rear-axle position [m], heading [rad], speed [m/s],
-steering angle [rad]."""
-INPUTS = ("a", "omega_delta")
-"""The plant inputs they command: acceleration [m/s²], steering rate [rad/s]."""
-LIMIT_NAMES = ("a", "omega_delta", "delta")
-"""The keys of a ``limits`` dictionary."""
 SERVO_TIME_CONSTANT = 0.05
 """τ_δ [s] of the steering servo ω_δ = (δ_cmd - δ)/τ_δ shared by the steering-angle laws."""
-
-
-def check_model(model):
-    """``model`` if it has the bicycle's states and inputs, else ParameterError."""
-    from ...system.model import FlatModel
-
-    if not isinstance(model, FlatModel):
-        raise ParameterError("model", f"give a flatnr.FlatModel with the bicycle's states, got "
-                                      f"{model!r}")
-    states = tuple(s.name for s in model.states)
-    inputs = tuple(u.name for u in model.inputs)
-    if states != STATES or inputs != INPUTS:
-        raise ParameterError("model", f"give a model with states {STATES} and inputs "
-                                      f"{INPUTS} (flatnr.bicycle.model), got {states} and "
-                                      f"{inputs}")
-    return model
+SPEED_PROPORTIONAL = 2.0
+"""k_p of the speed PI [1/s]."""
+SPEED_INTEGRAL = 0.5
+"""k_i of the speed PI [1/s²]."""
+ALONG_GAIN = 0.5
+"""k_s of the along-track correction of the speed target [1/s]."""
+SEARCH_BEHIND = 2.0
+"""How far before the reference's current time the nearest path point is searched [s]."""
+SEARCH_AHEAD = 4.0
+"""How far after it [s] (the goal search too)."""
+SEARCH_SPACING = 0.02
+"""Spacing of the searched path points [s]: the path is sampled at j · spacing, j >= 0."""
+PATH_CHUNK = 20.0
+"""The reference is sampled this much further [s] each time a run needs more of it."""
 
 
 def wheelbase(model):
@@ -51,48 +44,8 @@ def wheelbase(model):
     return float(values["l"])
 
 
-def check_limits(limits):
-    """``limits`` as ``{name: (low, high)}`` of floats (names of :data:`LIMIT_NAMES`, any
-    subset), or None.
-
-    Raises
-    ------
-    ParameterError
-        For an unknown name or a pair that is not two finite numbers with low < high.
-    """
-    if limits is None:
-        return None
-    if not isinstance(limits, dict):
-        raise ParameterError("limits", f"give a dict {{name: (low, high)}} with names of "
-                                       f"{LIMIT_NAMES}, or None; got {limits!r}")
-    checked = {}
-    for name, pair in limits.items():
-        if name not in LIMIT_NAMES:
-            raise ParameterError("limits", f"unknown limit {name!r}; use {LIMIT_NAMES}")
-        try:
-            low, high = pair
-        except (TypeError, ValueError):
-            raise ParameterError("limits", f"limits[{name!r}] must be a pair (low, high), got "
-                                           f"{pair!r}") from None
-        low = require_number(f"limits[{name!r}]", low, "give finite bounds", positive=False)
-        high = require_number(f"limits[{name!r}]", high, "give finite bounds", positive=False)
-        if not low < high:
-            raise ParameterError("limits", f"limits[{name!r}] needs low < high, got "
-                                           f"({low}, {high})")
-        checked[name] = (float(low), float(high))
-    return checked
 
 
-def check_reference(reference, m):
-    """``reference`` if it is a :class:`flatnr.Reference` of ``m`` components, else
-    ParameterError naming ``reference``."""
-    from ...system.references import Reference
-
-    if not isinstance(reference, Reference) or reference.m != m:
-        raise ParameterError("reference", f"give a flatnr.Reference with {m} components (the "
-                                          f"flat output), e.g. flatnr.get_reference('sine'), "
-                                          f"got {reference!r}")
-    return reference
 
 
 def clip(value, limits, name):
@@ -183,7 +136,7 @@ class SpeedLoop:
     dt : float
         The control period [s].
     limits : dict or None
-        Checked limits (:func:`check_limits`).
+        Checked limits (:func:`flatnr.comparison.baselines.base.check_limits`).
     """
 
     def __init__(self, proportional, integral, along_gain, dt, limits):
@@ -216,14 +169,99 @@ def steering_rate(delta_command, delta, limits):
     return clip((delta_command - delta) / SERVO_TIME_CONSTANT, limits, "omega_delta")
 
 
-def gain(name, value, unit):
-    """``value`` as a float >= 0; ParameterError naming ``name`` otherwise."""
-    number = require_number(name, value, f"give a gain >= 0 [{unit}]", positive=False)
-    if number < 0:
-        raise ParameterError(name, f"must be >= 0, got {value!r} (a gain in {unit})")
-    return number
+class Samples:
+    """Values of the reference on the grid j · ``spacing`` (j >= 0), computed in chunks of
+    :data:`PATH_CHUNK` as a run reaches them and then sliced: what a law reads at every step
+    is evaluated once per grid time, not once per step.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(times)`` → array of shape (rows, len(times)).
+    spacing : float
+        The grid's spacing [s].
+    """
+
+    def __init__(self, evaluate, spacing):
+        self.evaluate, self.spacing = evaluate, spacing
+        self.values = None
+
+    def index(self, time):
+        """The grid index of ``time`` [s], or None when ``time`` is not on the grid."""
+        index = round(time / self.spacing)
+        return index if index >= 0 and abs(index * self.spacing - time) <= 1e-9 * max(
+            abs(time), 1.0) else None
+
+    def span(self, first, last):
+        """The values at grid indices ``first`` … ``last`` (inclusive), shape (rows, count)."""
+        have = 0 if self.values is None else self.values.shape[1]
+        if last >= have:
+            count = max(last + 1, have + round(PATH_CHUNK / self.spacing))
+            more = self.evaluate(np.arange(have, count) * self.spacing)
+            self.values = more if self.values is None else np.hstack([self.values, more])
+        return self.values[:, first: last + 1]
+
+    def window(self, time, behind, ahead):
+        """The values at the grid times in [``time`` - ``behind``, ``time`` + ``ahead``]."""
+        first = max(math.ceil((time - behind) / self.spacing - 1e-9), 0)
+        return self.span(first, math.floor((time + ahead) / self.spacing + 1e-9))
 
 
-def check_period(dt):
-    """The control period ``dt`` [s], checked."""
-    return require_number("dt", dt, "give the control period in s (> 0)")
+class LateralLaw(Baseline):
+    """A law that steers the front wheel to an angle δ_cmd along a path, with the speed PI
+    giving a: the base of pure pursuit and Stanley.
+
+    The path a law searches (:meth:`path`, rows of its choice) and the reference state and
+    input the speed PI follows are sampled on grids (:class:`Samples`): the path every
+    :data:`SEARCH_SPACING`, the reference at the control instants j · dt (another time is
+    evaluated directly). ``step`` is then the law's search in a window of
+    :data:`SEARCH_BEHIND` before to :data:`SEARCH_AHEAD` after the reference's current time,
+    the servo (:func:`steering_rate`) and the speed PI (:class:`SpeedLoop`).
+
+    Parameters
+    ----------
+    model, reference, dt, limits
+        As :class:`~flatnr.comparison.baselines.base.Baseline`; the commands are clipped to
+        the limits.
+    speed_proportional, speed_integral, along_gain : float
+        The speed PI's k_p [1/s], k_i [1/s²] and k_s [1/s] (:class:`SpeedLoop`).
+    """
+
+    def __init__(self, model, reference, *, dt=0.02, limits=None,
+                 speed_proportional=SPEED_PROPORTIONAL, speed_integral=SPEED_INTEGRAL,
+                 along_gain=ALONG_GAIN):
+        super().__init__(model, reference, dt=dt, limits=limits)
+        self.flat = FlatReference(model, reference)
+        self.wheelbase = wheelbase(model)
+        self.speed = SpeedLoop(speed_proportional, speed_integral, along_gain, self.dt,
+                               self.limits)
+        self._path = Samples(lambda times: self.path(self.flat.states(times)), SEARCH_SPACING)
+        self._along = Samples(lambda times: np.vstack(self.flat.at(times)), self.dt)
+
+    def path(self, states):
+        """The rows of the searched path from the reference states (5, count)."""
+        return states
+
+    def window(self, t):
+        """The path (:meth:`path`'s rows) at the grid times around ``t`` [s]."""
+        return self._path.window(t, SEARCH_BEHIND, SEARCH_AHEAD)
+
+    def steering(self, state, t):
+        """The steering angle δ_cmd [rad] at the plant ``state`` and time ``t``."""
+        raise NotImplementedError(f"{type(self).__name__} has no steering law")
+
+    def reset(self, state, t=0.0):
+        """Empty the speed integrator before a run."""
+        self.speed.reset()
+
+    def step(self, state, t):
+        """(a [m/s²], ω_δ [rad/s]) at the plant ``state`` (p_x, p_y, θ, v, δ) and time ``t``."""
+        delta_command = self.steering(state, t)
+        index = self._along.index(t)
+        if index is None:
+            x_r, u_r = self.flat.at(t)
+            p_x, p_y, theta_r, v_r, a_r = x_r[0], x_r[1], x_r[2], x_r[3], u_r[0]
+        else:
+            p_x, p_y, theta_r, v_r, _, a_r, _ = self._along.span(index, index)[:, 0]
+        a = self.speed.command(state, (p_x, p_y), theta_r, v_r, a_r)
+        return np.array([a, steering_rate(delta_command, state[4], self.limits)])

@@ -15,7 +15,8 @@ import scipy.linalg
 import sympy as sp
 
 from ...errors import require_number
-from .loops import FlatReference, check_limits, check_model, check_period, clip_inputs, gain, wrap
+from .base import Baseline, gain
+from .loops import FlatReference, clip_inputs, wrap
 
 POSITION_WEIGHT = 10000.0
 """Q entries of p_x and p_y [1/m²], chosen by :func:`flatnr.comparison.tune` (the sweep's
@@ -33,21 +34,15 @@ STEERING_RATE_WEIGHT = 1000.0
 """R entry of ω_δ [s²/rad²], chosen by :func:`flatnr.comparison.tune`."""
 
 
-class LQR:
+class LQR(Baseline):
     """Time-varying discrete LQR commanding (a, ω_δ) around the flat reference.
 
     Parameters
     ----------
-    model : FlatModel
-        The bicycle (``flatnr.bicycle.model``, any wheelbase).
-    reference : Reference
-        r(t) for the rear axle [m].
-    dt : float
-        The control period [s] (the discretisation step).
-    limits : dict or None
-        ``{"a": (low, high) [m/s²], "omega_delta": … [rad/s], "delta": … [rad]}``: the
-        command is clipped to them (a steering rate that would push δ past its limit is
-        set to 0).
+    model, reference, dt, limits
+        As :class:`~flatnr.comparison.baselines.base.Baseline` (dt is also the
+        discretisation step); the command is clipped to the limits (a steering rate that
+        would push δ past its limit is set to 0).
     position_weight, heading_weight, speed_weight, steering_weight : float
         Q = diag(q_p, q_p, q_θ, q_v, q_δ), units 1/m², 1/rad², s²/m², 1/rad².
     acceleration_weight, steering_rate_weight : float
@@ -61,8 +56,7 @@ class LQR:
                  speed_weight=SPEED_WEIGHT, steering_weight=STEERING_WEIGHT,
                  acceleration_weight=ACCELERATION_WEIGHT,
                  steering_rate_weight=STEERING_RATE_WEIGHT):
-        self.model = check_model(model)
-        self.dt, self.limits = check_period(dt), check_limits(limits)
+        super().__init__(model, reference, dt=dt, limits=limits)
         self.flat = FlatReference(model, reference)
         q_p = gain("position_weight", position_weight, "1/m²")
         self.Q = np.diag([q_p, q_p, gain("heading_weight", heading_weight, "1/rad²"),
@@ -80,9 +74,6 @@ class LQR:
         self._jacobian_x = model.numeric.expression(sp.Matrix(list(jacobian_x)), arguments)
         self._jacobian_u = model.numeric.expression(sp.Matrix(list(jacobian_u)), arguments)
         self._n, self._m = n, m
-
-    def reset(self, state, t=0.0):
-        """Nothing to reset: the law has no memory."""
 
     def linearisation(self, t):
         """(x_r, u_r, A_d, B_d) at time ``t``: the reference and the zero-order-hold

@@ -32,16 +32,17 @@ import osqp
 import scipy.sparse as sparse
 import sympy as sp
 
-from ...errors import ParameterError, TrajectoryError, require_count, require_number
-from ...symbols import flat_output_derivatives
-from ...system.model import FlatModel
+from ...errors import TrajectoryError, require_number
+from .predictive import (
+    ANGLE,
+    Predictive,
+    ReferenceTrajectory,
+    check_bounds,
+    check_state,
+    check_weights,
+    wrapped_error,
+)
 
-STATE_NAMES = ("p_x", "p_y", "theta", "v", "delta")
-"""The bicycle's states the baselines expect, in order."""
-INPUT_NAMES = ("a", "omega_delta")
-"""The bicycle's inputs the baselines command, in order."""
-ANGLE = "theta"
-"""The state whose error is wrapped to [-π, π)."""
 HORIZON = 60
 """Default horizon [steps]: 1.2 s at dt = 0.02 s, chosen with :data:`STATE_WEIGHTS` by
 :func:`flatnr.comparison.tune` on the tuning tasks (``flatnr.comparison.GRIDS["mpc"]``):
@@ -53,165 +54,9 @@ entries chosen by :func:`flatnr.comparison.tune` (the sweep's middle value)."""
 INPUT_WEIGHTS = (1.0, 1.0)
 """Default R for (a, ω_δ) [s⁴/m², s²/rad²]."""
 
-
-def check_model(model):
-    """``model`` if it is a FlatModel with the bicycle's states and inputs, else ParameterError."""
-    if not isinstance(model, FlatModel):
-        raise ParameterError("model", f"give a flatnr.FlatModel such as flatnr.bicycle.model, "
-                                      f"got {model!r}")
-    states = tuple(s.name for s in model.states)
-    inputs = tuple(u.name for u in model.inputs)
-    if states != STATE_NAMES or inputs != INPUT_NAMES:
-        raise ParameterError("model", f"needs the bicycle's states {STATE_NAMES} and inputs "
-                                      f"{INPUT_NAMES}, got {states} and {inputs}")
-    return model
-
-
-def check_limits(model, limits):
-    """Lower and upper bounds of the inputs and the states from ``limits``.
-
-    Parameters
-    ----------
-    model : flatnr.FlatModel
-    limits : dict or None
-        ``{name: (low, high)}`` for names of inputs (``"a"`` [m/s²], ``"omega_delta"``
-        [rad/s]) or states (``"delta"`` [rad] …); missing names are unbounded.
-
-    Returns
-    -------
-    input_low, input_high : numpy.ndarray, shape (m,)
-    state_low, state_high : numpy.ndarray, shape (n,)
-        ±inf where unbounded.
-
-    Raises
-    ------
-    ParameterError
-        For an unknown name, a pair that is not two numbers, or low > high.
-    """
-    inputs = [u.name for u in model.inputs]
-    states = [x.name for x in model.states]
-    bounds = {name: (-np.inf, np.inf) for name in inputs + states}
-    if limits is not None:
-        if not isinstance(limits, dict):
-            raise ParameterError("limits", f"give a dict {{name: (low, high)}} or None, got "
-                                           f"{limits!r}")
-        for name, pair in limits.items():
-            if name not in bounds:
-                raise ParameterError("limits", f"unknown name {name!r}; use inputs {inputs} "
-                                               f"or states {states}")
-            if isinstance(pair, str) or not hasattr(pair, "__len__") or len(pair) != 2:
-                raise ParameterError(f"limits[{name!r}]", f"give (low, high), got {pair!r}")
-            low, high = (_bound(f"limits[{name!r}]", value) for value in pair)
-            if low > high:
-                raise ParameterError(f"limits[{name!r}]", f"low {low} > high {high}; give "
-                                                          f"(low, high) with low <= high")
-            bounds[name] = (low, high)
-    input_bounds = np.array([bounds[name] for name in inputs]).T
-    state_bounds = np.array([bounds[name] for name in states]).T
-    return input_bounds[0], input_bounds[1], state_bounds[0], state_bounds[1]
-
-
-def _bound(name, value):
-    if isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_) \
-            and np.isinf(value):
-        return float(value)
-    return require_number(name, value, "give a number, or ±inf for no bound", positive=False)
-
-
-def check_weights(name, value, size, unit):
-    """A diagonal weight: ``value`` (size numbers >= 0, or a (size, size) symmetric matrix
-    >= 0) as a (size, size) array, else ParameterError naming ``name``."""
-    try:
-        weights = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"give {size} weights [{unit}], got {value!r}") from None
-    if weights.shape == (size,):
-        weights = np.diag(weights)
-    if weights.shape != (size, size) or not np.all(np.isfinite(weights)):
-        raise ParameterError(name, f"give {size} finite weights [{unit}] or a ({size}, {size}) "
-                                   f"matrix, got shape {weights.shape}")
-    if not np.allclose(weights, weights.T) or np.linalg.eigvalsh(weights).min() < 0:
-        raise ParameterError(name, "must be symmetric positive semidefinite")
-    return weights
-
-
-def check_state(state, size):
-    """``state`` as a float array of shape (size,), else ParameterError naming ``state``."""
-    try:
-        values = np.array(state, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError("state", f"give {size} numbers {STATE_NAMES}, got {state!r}") \
-            from None
-    if values.shape != (size,) or not np.all(np.isfinite(values)):
-        raise ParameterError("state", f"give {size} finite numbers {STATE_NAMES}, got "
-                                      f"{state!r}")
-    return values
-
-
-class ReferenceTrajectory:
-    """The reference state x_r and input u_r of ``model`` along ``reference``, from flatness.
-
-    x_r and u_r are Φ (``model.parametrisation``, the map ``model.numeric.phi`` evaluates
-    for z) at the reference's flat flag [r, ṙ, …, r^(k+2)], §II-B; one lambdified function
-    of the flag gives both.
-
-    Parameters
-    ----------
-    model : flatnr.FlatModel
-    reference : flatnr.Reference
-        The flat output's reference, m components, differentiable k + 2 times.
-
-    Raises
-    ------
-    ParameterError
-        For a reference that is not a flatnr.Reference with m components.
-    """
-
-    def __init__(self, model, reference):
-        chain = model.chain
-        if getattr(reference, "m", None) != chain.m or not callable(
-                getattr(reference, "derivatives", None)):
-            raise ParameterError("reference", f"give a flatnr.Reference with {chain.m} "
-                                              f"components, got {reference!r}")
-        self.model = model
-        self.reference = reference
-        self.order = chain.k + 2
-        flag = sum(flat_output_derivatives(chain.m, self.order), [])
-        self._phi = model.numeric.expression(
-            sp.Matrix([model.parametrisation[s] for s in model.states + model.inputs]), flag)
-        names = [x.name for x in model.states]
-        self.angle = names.index(ANGLE) if ANGLE in names else None
-
-    def __call__(self, times):
-        """x_r and u_r at ``times``, the heading unwrapped along them.
-
-        Parameters
-        ----------
-        times : numpy.ndarray, shape (count,)
-            [s].
-
-        Returns
-        -------
-        states : numpy.ndarray, shape (n, count)
-        inputs : numpy.ndarray, shape (m, count)
-
-        Raises
-        ------
-        ParameterError
-            Where Φ is not finite along the reference (the bicycle at speed 0).
-        """
-        flag = self.reference.derivatives(times, self.order).reshape(-1, len(times))
-        with np.errstate(all="ignore"):
-            values = self._phi(*flag)
-        if not np.all(np.isfinite(values)):
-            raise ParameterError("reference", f"Φ is not finite along the reference at "
-                                              f"t = {times[0]} … {times[-1]} s (the bicycle "
-                                              f"needs a speed > 0)")
-        n = len(self.model.states)
-        states, inputs = values[:n], values[n:]
-        if self.angle is not None:
-            states[self.angle] = np.unwrap(states[self.angle])
-        return states, inputs
+__all__ = ["ANGLE", "EXPONENTIAL_ORDER", "EXPONENTIAL_SCALE", "HORIZON", "INPUT_WEIGHTS", "MPC",
+           "ReferenceTrajectory", "STATE_WEIGHTS", "check_bounds", "check_state",
+           "check_weights", "exponential", "wrapped_error"]
 
 
 EXPONENTIAL_ORDER = 8
@@ -249,38 +94,14 @@ def exponential(matrices):
     return result
 
 
-def wrapped_error(state, reference_state, angle):
-    """x - x_r with the ``angle`` component (an index or None) wrapped to [-π, π)."""
-    error = state - reference_state
-    if angle is not None:
-        error[angle] = (error[angle] + np.pi) % (2 * np.pi) - np.pi
-    return error
-
-
-class MPC:
+class MPC(Predictive):
     """Linear time-varying MPC on the bicycle linearised along its reference (module docstring).
 
     Parameters
     ----------
-    model : flatnr.FlatModel
-        The bicycle (``flatnr.bicycle.model`` or a copy with another wheelbase l).
-    reference : flatnr.Reference
-        The rear axle's reference r(t) [m].
-    dt : float
-        Control period [s] (zero-order hold), also the prediction step.
-    limits : dict or None
-        ``{"a": (low, high) [m/s²], "omega_delta": (low, high) [rad/s], "delta": (low, high)
-        [rad]}``, any subset; hard constraints of the QP on every predicted input and state.
-    N : int
-        Horizon in steps of dt (default :data:`HORIZON`).
-    Q : array_like, shape (5,) or (5, 5)
-        State-error weights for (p_x, p_y, θ, v, δ), units 1/m², 1/m², 1/rad², s²/m², 1/rad²
-        (default :data:`STATE_WEIGHTS`).
-    R : array_like, shape (2,) or (2, 2)
-        Input-deviation weights for (a, ω_δ), units s⁴/m², s²/rad² (default
-        :data:`INPUT_WEIGHTS`).
-    Q_terminal : array_like, optional
-        Weight of e_N, units of Q (default 10·Q).
+    model, reference, dt, limits, N, Q, R, Q_terminal
+        As :class:`~flatnr.comparison.baselines.predictive.Predictive` (defaults
+        :data:`HORIZON`, :data:`STATE_WEIGHTS`, :data:`INPUT_WEIGHTS`, 10·Q).
     tolerance : float
         OSQP's absolute and relative tolerance (default 1e-5; the solution is then polished).
     max_iterations : int
@@ -294,33 +115,17 @@ class MPC:
         Wall-clock time [s] of the last ``solve()`` alone.
     solution : numpy.ndarray
         The last QP solution: e_0 … e_N, then Δu_0 … Δu_{N-1}.
-
-    Raises
-    ------
-    ParameterError
-        For a model without the bicycle's states, a bad reference, dt, limits or gains.
     """
 
     name = "mpc"
+    solver_name = "OSQP"
 
     def __init__(self, model, reference, *, dt=0.02, limits=None, N=HORIZON, Q=STATE_WEIGHTS,
                  R=INPUT_WEIGHTS, Q_terminal=None, tolerance=1e-5, max_iterations=4000):
-        self.model = check_model(model)
-        self.dt = require_number("dt", dt, "give the control period in seconds")
-        self.N = require_count("N", N, "give the horizon in steps of dt")
-        n, m = len(model.states), len(model.inputs)
-        self.n, self.m = n, m
-        self.Q = check_weights("Q", Q, n, "1/unit² of each state")
-        self.R = check_weights("R", R, m, "1/unit² of each input")
-        self.Q_terminal = 10 * self.Q if Q_terminal is None else \
-            check_weights("Q_terminal", Q_terminal, n, "1/unit² of each state")
-        tolerance = require_number("tolerance", tolerance, "give OSQP's tolerance, e.g. 1e-6")
-        max_iterations = require_count("max_iterations", max_iterations,
-                                       "give OSQP's iteration limit")
-        self.input_low, self.input_high, self.state_low, self.state_high = \
-            check_limits(model, limits)
-        self.trajectory = ReferenceTrajectory(model, reference)
-        self.angle = self.trajectory.angle
+        super().__init__(model, reference, dt=dt, limits=limits, N=N, Q=Q, R=R,
+                         Q_terminal=Q_terminal, tolerance=tolerance,
+                         max_iterations=max_iterations)
+        n, m = self.n, self.m
         symbols = (*model.states, *model.inputs)
         dynamics = model.dynamics
         jacobian_x, jacobian_u = dynamics.jacobian(model.states), dynamics.jacobian(model.inputs)
@@ -336,7 +141,7 @@ class MPC:
         for _ in range(int(np.ceil(np.log2(size))) + 1):
             reach = (reach @ reach > 0).astype(int)
         pattern_x, pattern_u = reach[:n, :n] > 0, reach[:n, n:] > 0
-        self._setup(pattern_x, pattern_u, tolerance, max_iterations)
+        self._setup(pattern_x, pattern_u, self.tolerance, self.max_iterations)
         self.status = None
         self.solve_time = np.nan
 
@@ -408,8 +213,7 @@ class MPC:
 
     def reset(self, state, t=0.0):
         """Forget the previous solution (cold start) before a run from ``state`` at ``t``."""
-        check_state(state, self.n)
-        require_number("t", t, "give the time in seconds", positive=False)
+        super().reset(state, t)
         self.solution = np.zeros(self._input_offset + self.m * self.N)
         self.solver.warm_start(x=self.solution, y=np.zeros(self._constraints))
         self.status = None

@@ -9,13 +9,13 @@ The baseline "nmpc" of the comparison and its accuracy anchor: at every control 
          input limits on every u_j and state limits on every x_j, j >= 1,
 
 with t_j = t + j·dt and the reference state and input x_r, u_r from Φ
-(:class:`flatnr.baselines.mpc.ReferenceTrajectory`): the same cost, horizon and limits as
-:class:`flatnr.baselines.mpc.MPC`, whose QP is this problem's linearisation about the
-reference. The model's sympy dynamics are turned into a CasADi expression once; the NLP
-(states and inputs of the whole horizon as variables, the shooting gaps as equality
-constraints) is built once with ``casadi.nlpsol`` and IPOPT (exact Hessian, no output) and
-solved each step from the previous solution shifted by one step (primal and dual warm
-start).
+(:class:`flatnr.comparison.baselines.predictive.ReferenceTrajectory`): the same cost,
+horizon and limits as :class:`flatnr.baselines.mpc.MPC`, whose QP is this problem's
+linearisation about the reference. The model's sympy dynamics are turned into a CasADi
+expression once; the NLP (states and inputs of the whole horizon as variables, the
+shooting gaps as equality constraints) is built once with ``casadi.nlpsol`` and IPOPT
+(exact Hessian, no output) and solved each step from the previous solution shifted by one
+step (primal and dual warm start).
 """
 
 import time as clock
@@ -24,18 +24,9 @@ import casadi
 import numpy as np
 import sympy as sp
 
-from ...errors import ParameterError, TrajectoryError, require_count, require_number
-from .mpc import (
-    HORIZON,
-    INPUT_WEIGHTS,
-    STATE_WEIGHTS,
-    ReferenceTrajectory,
-    check_limits,
-    check_model,
-    check_state,
-    check_weights,
-    wrapped_error,
-)
+from ...errors import ParameterError, TrajectoryError, require_number
+from .mpc import HORIZON, INPUT_WEIGHTS, STATE_WEIGHTS
+from .predictive import Predictive, check_state, wrapped_error
 
 CASADI_FUNCTIONS = {"sin": casadi.sin, "cos": casadi.cos, "tan": casadi.tan,
                     "asin": casadi.asin, "acos": casadi.acos, "atan": casadi.atan,
@@ -68,30 +59,14 @@ def casadi_field(model):
     return casadi.Function("field", [x, u], [field])
 
 
-class NMPC:
+class NMPC(Predictive):
     """Nonlinear MPC with RK4 multiple shooting and IPOPT (module docstring).
 
     Parameters
     ----------
-    model : flatnr.FlatModel
-        The bicycle (``flatnr.bicycle.model`` or a copy with another wheelbase l).
-    reference : flatnr.Reference
-        The rear axle's reference r(t) [m].
-    dt : float
-        Control period [s] (zero-order hold), also the shooting interval.
-    limits : dict or None
-        ``{"a": (low, high) [m/s²], "omega_delta": (low, high) [rad/s], "delta": (low, high)
-        [rad]}``, any subset; bounds on every predicted input and state.
-    N : int
-        Horizon in steps of dt (default :data:`flatnr.baselines.mpc.HORIZON`).
-    Q : array_like, shape (5,) or (5, 5)
-        State-error weights for (p_x, p_y, θ, v, δ), units 1/m², 1/m², 1/rad², s²/m², 1/rad²
-        (default :data:`flatnr.baselines.mpc.STATE_WEIGHTS`).
-    R : array_like, shape (2,) or (2, 2)
-        Input-deviation weights for (a, ω_δ), units s⁴/m², s²/rad² (default
-        :data:`flatnr.baselines.mpc.INPUT_WEIGHTS`).
-    Q_terminal : array_like, optional
-        Weight of the last state's error, units of Q (default 10·Q).
+    model, reference, dt, limits, N, Q, R, Q_terminal
+        As :class:`~flatnr.comparison.baselines.predictive.Predictive` (defaults those of
+        :mod:`flatnr.baselines.mpc`); dt is the shooting interval.
     tolerance : float
         IPOPT's ``tol`` (default 1e-8).
     max_iterations : int
@@ -107,34 +82,17 @@ class NMPC:
         Wall-clock time [s] of the last solver call alone.
     states, inputs : numpy.ndarray, shape (n, N+1) and (m, N)
         The last predicted trajectory (heading in the reference's unwrapped frame).
-
-    Raises
-    ------
-    ParameterError
-        For a model without the bicycle's states, a bad reference, dt, limits or gains.
     """
 
     name = "nmpc"
+    solver_name = "IPOPT"
 
     def __init__(self, model, reference, *, dt=0.02, limits=None, N=HORIZON, Q=STATE_WEIGHTS,
                  R=INPUT_WEIGHTS, Q_terminal=None, tolerance=1e-8, max_iterations=100):
-        self.model = check_model(model)
-        self.dt = require_number("dt", dt, "give the control period in seconds")
-        self.N = require_count("N", N, "give the horizon in steps of dt")
-        n, m = len(model.states), len(model.inputs)
-        self.n, self.m = n, m
-        self.Q = check_weights("Q", Q, n, "1/unit² of each state")
-        self.R = check_weights("R", R, m, "1/unit² of each input")
-        self.Q_terminal = 10 * self.Q if Q_terminal is None else \
-            check_weights("Q_terminal", Q_terminal, n, "1/unit² of each state")
-        tolerance = require_number("tolerance", tolerance, "give IPOPT's tolerance, e.g. 1e-8")
-        max_iterations = require_count("max_iterations", max_iterations,
-                                       "give IPOPT's iteration limit")
-        self.input_low, self.input_high, self.state_low, self.state_high = \
-            check_limits(model, limits)
-        self.trajectory = ReferenceTrajectory(model, reference)
-        self.angle = self.trajectory.angle
-        self._build(casadi_field(model), tolerance, max_iterations)
+        super().__init__(model, reference, dt=dt, limits=limits, N=N, Q=Q, R=R,
+                         Q_terminal=Q_terminal, tolerance=tolerance,
+                         max_iterations=max_iterations)
+        self._build(casadi_field(model), self.tolerance, self.max_iterations)
         self.status, self.iterations, self.solve_time = None, 0, np.nan
         self._previous = None
 
@@ -174,8 +132,7 @@ class NMPC:
     def reset(self, state, t=0.0):
         """Forget the previous solution (the next step starts from the reference) before a
         run from ``state`` at ``t``."""
-        check_state(state, self.n)
-        require_number("t", t, "give the time in seconds", positive=False)
+        super().reset(state, t)
         self._previous = None
         self.status = None
 

@@ -19,7 +19,7 @@ import numpy as np
 import sympy as sp
 
 from ...errors import ParameterError, require_number
-from .loops import check_limits, check_model, check_period, check_reference
+from .base import Baseline
 
 ALPHA = 30.0
 """α [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning tasks (the paper's is 30)."""
@@ -49,19 +49,14 @@ def _bounds(limits, name):
     return limits[name]
 
 
-class NewtonRaphson:
+class NewtonRaphson(Baseline):
     """Flat NR tracking commanding (a, ω_δ) every control period.
 
     Parameters
     ----------
-    model : FlatModel
-        The bicycle (``flatnr.bicycle.model``, any wheelbase).
-    reference : Reference
-        r(t) for the rear axle [m].
-    dt : float
-        The control period [s] (< T).
-    limits : dict or None
-        ``{"a": (low, high) [m/s²], "omega_delta": … [rad/s], "delta": … [rad]}``.
+    model, reference, dt, limits
+        As :class:`~flatnr.comparison.baselines.base.Baseline` (dt < T); a and ω_δ are
+        clipped to the limits.
     alpha : float
         The speedup α > 0 [1/s].
     T : float
@@ -74,9 +69,7 @@ class NewtonRaphson:
 
     def __init__(self, model, reference, *, dt=0.02, limits=None, alpha=ALPHA, T=HORIZON,
                  controller="flat"):
-        self.model = check_model(model)
-        self.dt, self.limits = check_period(dt), check_limits(limits)
-        self.reference = check_reference(reference, model.chain.m)
+        super().__init__(model, reference, dt=dt, limits=limits)
         self.alpha = require_number("alpha", alpha, "the speedup must be positive")
         self.T = require_number("T", T, "the prediction horizon must be positive")
         if not self.dt < self.T:

@@ -1,0 +1,125 @@
+"""The recorded comparison the book reads: the rows of :func:`flatnr.comparison.compare`,
+the machine and the date, the default gains, and the positions of the expensive runs
+(:func:`write`, :func:`recorded`, :func:`recorded_positions`).
+"""
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError
+from .loop import CONTROL_PERIOD, FINE_STEP
+from .tuning import chosen_gains
+
+RECORDED = Path(__file__).resolve().parents[2] / "comparison" / "results.json"
+"""The recorded comparison the book shows (written only by ``python -m flatnr compare
+--record``)."""
+
+OUTPUT = Path("out") / "comparison" / "results.json"
+"""Where ``python -m flatnr compare --output`` writes by default in examples (the ignored
+out/ folder)."""
+
+STORED_CONTROLLERS = ("mpc", "nmpc")
+"""The controllers whose positions a recording stores (:func:`trajectories_path`): the
+expensive ones, which the book does not run live."""
+
+STORED_EVERY = 5
+"""A recording stores every this many control instants' positions (every 0.1 s)."""
+
+
+def document(rows):
+    """The JSON document of a recording: ``machine`` (``flatnr.bench.machine``, with the
+    date), the loop's settings, the default gains (:func:`chosen_gains`) and the ``rows``
+    of :func:`compare` (non-finite numbers as null)."""
+    from ..paper.benchmark import machine
+
+    return {"machine": machine(), "command": "python -m flatnr compare",
+            "control_period": CONTROL_PERIOD, "fine_step": FINE_STEP,
+            "gains": [{key: list(value) if isinstance(value, tuple) else value
+                       for key, value in row.items()} for row in chosen_gains()],
+            "rows": [{key: json_value(value) for key, value in row.items()} for row in rows]}
+
+
+def trajectories_path(output):
+    """The positions stored with the recording ``output``: ``<stem>-trajectories.npz``."""
+    output = Path(output)
+    return output.with_name(f"{output.stem}-trajectories.npz")
+
+
+def trajectory_key(task, controller, limited):
+    """The key of a run's positions in a :func:`trajectories_path` file."""
+    return f"{task}__{controller}__{'limits' if limited else 'free'}"
+
+
+def write(rows, runs, output):
+    """Write a recording: :func:`document` of ``rows`` as JSON to ``output``, and the
+    positions (p_x, p_y) [m] every ``STORED_EVERY`` control instants of ``runs``
+    (key → :class:`Run`) as compressed arrays of shape (2, count) next to it
+    (:func:`trajectories_path`). Both are written to a temporary file and renamed.
+
+    Returns
+    -------
+    pathlib.Path
+        ``output``.
+    """
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {key: result.states[::STORED_EVERY, :2].T.copy() for key, result in runs.items()}
+    stored = trajectories_path(output)
+    temporaries = (stored.with_name(f".{stored.stem}.{os.getpid()}.tmp.npz"),
+                   output.with_name(f".{output.name}.{os.getpid()}.tmp"))
+    try:
+        np.savez_compressed(temporaries[0], **arrays)
+        temporaries[1].write_text(json.dumps(document(rows), indent=1, allow_nan=False,
+                                             ensure_ascii=False) + "\n")
+    except BaseException:
+        for temporary in temporaries:
+            temporary.unlink(missing_ok=True)
+        raise
+    os.replace(temporaries[0], stored)
+    os.replace(temporaries[1], output)
+    return output
+
+
+def recorded(path=RECORDED):
+    """The recorded comparison (:func:`write`'s JSON document) at ``path``.
+
+    Raises
+    ------
+    ParameterError
+        When there is no recording at ``path`` (run ``python -m flatnr compare --record``).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError("path", f"no recording at {path}; run python -m flatnr compare "
+                                     f"--record (or --output {path})")
+    return json.loads(path.read_text())
+
+
+def recorded_positions(task, controller, limited, path=RECORDED):
+    """The stored positions of one recorded run: times [s], shape (count,), and (p_x, p_y)
+    [m], shape (2, count).
+
+    Raises
+    ------
+    ParameterError
+        When the recording has no positions of that run.
+    """
+    with np.load(trajectories_path(path)) as stored:
+        key = trajectory_key(task, controller, limited)
+        if key not in stored:
+            raise ParameterError("controller", f"the recording stores the positions of "
+                                               f"{', '.join(STORED_CONTROLLERS)} only, not "
+                                               f"{key}")
+        positions = stored[key]
+    return np.arange(positions.shape[1]) * STORED_EVERY * CONTROL_PERIOD, positions
+
+
+def json_value(value):
+    """``value``, or None for a float that is not finite (JSON has no NaN)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
