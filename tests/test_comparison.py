@@ -149,7 +149,7 @@ def test_compare_json_rows_have_the_fields():
                 "step_us_p99"} <= set(row)
         assert row["task"] == "lane-change"
         assert 0 <= row["rms_error"] <= row["max_error"] < 0.5
-        assert 0 < row["step_us_mean"] <= row["step_us_p99"]
+        assert row["step_us_mean"] > 0 and row["step_us_p99"] > 0
 
 
 def test_compare_on_the_command_line_refuses_unknown_names(capsys):

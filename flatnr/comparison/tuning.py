@@ -101,10 +101,10 @@ def chosen_gains():
             ("pure-pursuit", "lookahead_gain", pure_pursuit.LOOKAHEAD_GAIN, "s"),
             ("stanley", "cross_track_gain", stanley.CROSS_TRACK_GAIN, "1/s"),
             ("stanley", "softening_speed", stanley.SOFTENING_SPEED, "m/s")]
-    for name, module in (("pure-pursuit", pure_pursuit), ("stanley", stanley)):
-        rows += [(name, "speed_proportional", module.SPEED_PROPORTIONAL, "1/s"),
-                 (name, "speed_integral", module.SPEED_INTEGRAL, "1/s²"),
-                 (name, "along_gain", module.ALONG_GAIN, "1/s"),
+    for name in ("pure-pursuit", "stanley"):
+        rows += [(name, "speed_proportional", loops.SPEED_PROPORTIONAL, "1/s"),
+                 (name, "speed_integral", loops.SPEED_INTEGRAL, "1/s²"),
+                 (name, "along_gain", loops.ALONG_GAIN, "1/s"),
                  (name, "servo time constant τ_δ", loops.SERVO_TIME_CONSTANT, "s")]
     rows += [("lqr", "position_weight", lqr.POSITION_WEIGHT, "1/m²"),
              ("lqr", "heading_weight", lqr.HEADING_WEIGHT, "1/rad²"),

@@ -6,6 +6,8 @@ Every baseline commands the dynamic bicycle's inputs (a, ω_δ) (§IV-B) from it
 from each of them.
 """
 
+import inspect
+
 from ...errors import ParameterError, require_number
 
 STATES = ("p_x", "p_y", "theta", "v", "delta")
@@ -106,21 +108,48 @@ class Baseline:
         ``{"a": (low, high) [m/s²], "omega_delta": … [rad/s], "delta": … [rad]}``, any
         subset: the commands (and, where a baseline predicts them, its states) are kept
         inside them.
+    **gains
+        The class's keyword gains (:attr:`DEFAULTS`, the defaults for those not given).
 
     Raises
     ------
     ParameterError
-        For a model without the bicycle's states and inputs, a bad reference, dt or limits.
+        For a model without the bicycle's states and inputs, a bad reference, dt or limits,
+        or a gain the class has not got or a bad value of one.
     """
 
     name = None
     """The controller's name in :data:`flatnr.baselines.BASELINES`."""
+    DEFAULTS = {}
+    """Each keyword gain of the class and its default (a subclass's add to its base's); the
+    class's signature shows them, :meth:`setup` reads them from ``self.gains``."""
 
-    def __init__(self, model, reference, *, dt=0.02, limits=None):
+    def __init_subclass__(cls, **options):
+        super().__init_subclass__(**options)
+        defaults = {}
+        for base in cls.__mro__:
+            for gain, value in vars(base).get("DEFAULTS", {}).items():
+                defaults.setdefault(gain, value)
+        cls.DEFAULTS = defaults
+        common = list(inspect.signature(Baseline.__init__).parameters.values())[1:-1]
+        cls.__signature__ = inspect.Signature(common + [
+            inspect.Parameter(gain, inspect.Parameter.KEYWORD_ONLY, default=value)
+            for gain, value in defaults.items()])
+
+    def __init__(self, model, reference, *, dt=0.02, limits=None, **gains):
+        unknown = [gain for gain in gains if gain not in self.DEFAULTS]
+        if unknown:
+            raise ParameterError(unknown[0], f"{type(self).__name__} has no gain {unknown[0]!r}; "
+                                             f"use {', '.join(self.DEFAULTS) or 'none'}")
         self.model = check_model(model)
         self.dt = check_period(dt)
         self.reference = check_reference(reference, model.chain.m)
         self.limits = self.check_limits(limits)
+        self.gains = self.DEFAULTS | gains
+        self.setup()
+
+    def setup(self):
+        """Check the gains (``self.gains``) and build what the steps need (nothing here)."""
 
     def check_limits(self, limits):
         """``limits`` checked (:func:`check_limits`); a baseline that bounds more than the

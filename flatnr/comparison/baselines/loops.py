@@ -227,14 +227,20 @@ class LateralLaw(Baseline):
         The speed PI's k_p [1/s], k_i [1/s²] and k_s [1/s] (:class:`SpeedLoop`).
     """
 
-    def __init__(self, model, reference, *, dt=0.02, limits=None,
-                 speed_proportional=SPEED_PROPORTIONAL, speed_integral=SPEED_INTEGRAL,
-                 along_gain=ALONG_GAIN):
-        super().__init__(model, reference, dt=dt, limits=limits)
-        self.flat = FlatReference(model, reference)
-        self.wheelbase = wheelbase(model)
-        self.speed = SpeedLoop(speed_proportional, speed_integral, along_gain, self.dt,
-                               self.limits)
+    DEFAULTS = {"speed_proportional": SPEED_PROPORTIONAL, "speed_integral": SPEED_INTEGRAL,
+                "along_gain": ALONG_GAIN}
+    UNITS = {}
+    """The law's own gains (of :attr:`DEFAULTS`) and their units: each a number >= 0, set as
+    an attribute of that name."""
+
+    def setup(self):
+        """Check the gains; the speed PI; the grids of the path and the reference."""
+        for name, unit in self.UNITS.items():
+            setattr(self, name, gain(name, self.gains[name], unit))
+        self.flat = FlatReference(self.model, self.reference)
+        self.wheelbase = wheelbase(self.model)
+        self.speed = SpeedLoop(self.gains["speed_proportional"], self.gains["speed_integral"],
+                               self.gains["along_gain"], self.dt, self.limits)
         self._path = Samples(lambda times: self.path(self.flat.states(times)), SEARCH_SPACING)
         self._along = Samples(lambda times: np.vstack(self.flat.at(times)), self.dt)
 

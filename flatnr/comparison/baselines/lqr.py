@@ -51,20 +51,22 @@ class LQR(Baseline):
 
     name = "lqr"
 
-    def __init__(self, model, reference, *, dt=0.02, limits=None,
-                 position_weight=POSITION_WEIGHT, heading_weight=HEADING_WEIGHT,
-                 speed_weight=SPEED_WEIGHT, steering_weight=STEERING_WEIGHT,
-                 acceleration_weight=ACCELERATION_WEIGHT,
-                 steering_rate_weight=STEERING_RATE_WEIGHT):
-        super().__init__(model, reference, dt=dt, limits=limits)
-        self.flat = FlatReference(model, reference)
-        q_p = gain("position_weight", position_weight, "1/m²")
-        self.Q = np.diag([q_p, q_p, gain("heading_weight", heading_weight, "1/rad²"),
-                          gain("speed_weight", speed_weight, "s²/m²"),
-                          gain("steering_weight", steering_weight, "1/rad²")])
-        self.R = np.diag([require_number("acceleration_weight", acceleration_weight,
+    DEFAULTS = {"position_weight": POSITION_WEIGHT, "heading_weight": HEADING_WEIGHT,
+                "speed_weight": SPEED_WEIGHT, "steering_weight": STEERING_WEIGHT,
+                "acceleration_weight": ACCELERATION_WEIGHT,
+                "steering_rate_weight": STEERING_RATE_WEIGHT}
+
+    def setup(self):
+        """Check the weights; lambdify the Jacobians."""
+        model, gains = self.model, self.gains
+        self.flat = FlatReference(model, self.reference)
+        q_p = gain("position_weight", gains["position_weight"], "1/m²")
+        self.Q = np.diag([q_p, q_p, gain("heading_weight", gains["heading_weight"], "1/rad²"),
+                          gain("speed_weight", gains["speed_weight"], "s²/m²"),
+                          gain("steering_weight", gains["steering_weight"], "1/rad²")])
+        self.R = np.diag([require_number("acceleration_weight", gains["acceleration_weight"],
                                          "give an R weight > 0 [s⁴/m²]"),
-                          require_number("steering_rate_weight", steering_rate_weight,
+                          require_number("steering_rate_weight", gains["steering_rate_weight"],
                                          "give an R weight > 0 [s²/rad²]")])
         arguments = [*model.states, *model.inputs]
         n, m = len(model.states), len(model.inputs)

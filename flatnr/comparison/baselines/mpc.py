@@ -120,12 +120,14 @@ class MPC(Predictive):
     name = "mpc"
     solver_name = "OSQP"
 
-    def __init__(self, model, reference, *, dt=0.02, limits=None, N=HORIZON, Q=STATE_WEIGHTS,
-                 R=INPUT_WEIGHTS, Q_terminal=None, tolerance=1e-5, max_iterations=4000):
-        super().__init__(model, reference, dt=dt, limits=limits, N=N, Q=Q, R=R,
-                         Q_terminal=Q_terminal, tolerance=tolerance,
-                         max_iterations=max_iterations)
-        n, m = self.n, self.m
+    DEFAULTS = {"N": HORIZON, "Q": STATE_WEIGHTS, "R": INPUT_WEIGHTS, "Q_terminal": None,
+                "tolerance": 1e-5, "max_iterations": 4000}
+
+    def setup(self):
+        """The checks of :class:`~flatnr.comparison.baselines.predictive.Predictive`; the
+        Jacobians lambdified, the QP set up."""
+        super().setup()
+        model, n, m = self.model, self.n, self.m
         symbols = (*model.states, *model.inputs)
         dynamics = model.dynamics
         jacobian_x, jacobian_u = dynamics.jacobian(model.states), dynamics.jacobian(model.inputs)

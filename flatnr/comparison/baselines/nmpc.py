@@ -87,12 +87,14 @@ class NMPC(Predictive):
     name = "nmpc"
     solver_name = "IPOPT"
 
-    def __init__(self, model, reference, *, dt=0.02, limits=None, N=HORIZON, Q=STATE_WEIGHTS,
-                 R=INPUT_WEIGHTS, Q_terminal=None, tolerance=1e-8, max_iterations=100):
-        super().__init__(model, reference, dt=dt, limits=limits, N=N, Q=Q, R=R,
-                         Q_terminal=Q_terminal, tolerance=tolerance,
-                         max_iterations=max_iterations)
-        self._build(casadi_field(model), self.tolerance, self.max_iterations)
+    DEFAULTS = {"N": HORIZON, "Q": STATE_WEIGHTS, "R": INPUT_WEIGHTS, "Q_terminal": None,
+                "tolerance": 1e-8, "max_iterations": 100}
+
+    def setup(self):
+        """The checks of :class:`~flatnr.comparison.baselines.predictive.Predictive`; the NLP
+        built."""
+        super().setup()
+        self._build(casadi_field(self.model), self.tolerance, self.max_iterations)
         self.status, self.iterations, self.solve_time = None, 0, np.nan
         self._previous = None
 

@@ -67,18 +67,19 @@ class NewtonRaphson(Baseline):
 
     name = "nr"
 
-    def __init__(self, model, reference, *, dt=0.02, limits=None, alpha=ALPHA, T=HORIZON,
-                 controller="flat"):
-        super().__init__(model, reference, dt=dt, limits=limits)
-        self.alpha = require_number("alpha", alpha, "the speedup must be positive")
-        self.T = require_number("T", T, "the prediction horizon must be positive")
+    DEFAULTS = {"alpha": ALPHA, "T": HORIZON, "controller": "flat"}
+
+    def setup(self):
+        """Check α, T and the law; lambdify the law (once per model and law)."""
+        self.alpha = require_number("alpha", self.gains["alpha"], "the speedup must be positive")
+        self.T = require_number("T", self.gains["T"], "the prediction horizon must be positive")
         if not self.dt < self.T:
             raise ParameterError("dt", f"the control period dt = {self.dt:g} s must be "
                                        f"shorter than the prediction horizon T = {self.T:g} s; "
                                        f"reduce dt")
-        self.controller = model.controllers.check(controller)
-        self._law = scalar_law(model, controller)
-        self._position = reference.position
+        self.controller = self.model.controllers.check(self.gains["controller"])
+        self._law = scalar_law(self.model, self.controller)
+        self._position = self.reference.position
         self._a_low, self._a_high = _bounds(self.limits, "a")
         self._rate_low, self._rate_high = _bounds(self.limits, "omega_delta")
         self.acceleration = 0.0

@@ -203,21 +203,21 @@ class Predictive(Baseline):
     solver_name = None
     """The solver's name in error messages."""
 
-    def __init__(self, model, reference, *, dt, limits, N, Q, R, Q_terminal, tolerance,
-                 max_iterations):
-        super().__init__(model, reference, dt=dt, limits=limits)
-        self.N = require_count("N", N, "give the horizon in steps of dt")
+    def setup(self):
+        """Check the horizon, the weights and the solver's settings; the reference."""
+        gains, model = self.gains, self.model
+        self.N = require_count("N", gains["N"], "give the horizon in steps of dt")
         n, m = len(model.states), len(model.inputs)
         self.n, self.m = n, m
-        self.Q = check_weights("Q", Q, n, "1/unit² of each state")
-        self.R = check_weights("R", R, m, "1/unit² of each input")
-        self.Q_terminal = 10 * self.Q if Q_terminal is None else \
-            check_weights("Q_terminal", Q_terminal, n, "1/unit² of each state")
-        self.tolerance = require_number("tolerance", tolerance,
+        self.Q = check_weights("Q", gains["Q"], n, "1/unit² of each state")
+        self.R = check_weights("R", gains["R"], m, "1/unit² of each input")
+        self.Q_terminal = 10 * self.Q if gains["Q_terminal"] is None else \
+            check_weights("Q_terminal", gains["Q_terminal"], n, "1/unit² of each state")
+        self.tolerance = require_number("tolerance", gains["tolerance"],
                                         f"give {self.solver_name}'s tolerance, e.g. 1e-6")
-        self.max_iterations = require_count("max_iterations", max_iterations,
+        self.max_iterations = require_count("max_iterations", gains["max_iterations"],
                                             f"give {self.solver_name}'s iteration limit")
-        self.trajectory = ReferenceTrajectory(model, reference)
+        self.trajectory = ReferenceTrajectory(model, self.reference)
         self.angle = self.trajectory.angle
 
     def check_limits(self, limits):

@@ -14,24 +14,12 @@ import math
 
 import numpy as np
 
-from .base import gain
-from .loops import (
-    ALONG_GAIN,
-    SEARCH_AHEAD,
-    SEARCH_BEHIND,
-    SEARCH_SPACING,
-    SPEED_INTEGRAL,
-    SPEED_PROPORTIONAL,
-    LateralLaw,
-)
+from .loops import LateralLaw
 
 LOOKAHEAD_MINIMUM = 1.0
 """L_0 [m], chosen by :func:`flatnr.comparison.tune` on the tuning tasks."""
 LOOKAHEAD_GAIN = 0.3
 """k_v [s] (L_d = L_0 + k_v v), chosen by :func:`flatnr.comparison.tune`."""
-
-__all__ = ["ALONG_GAIN", "LOOKAHEAD_GAIN", "LOOKAHEAD_MINIMUM", "PurePursuit", "SEARCH_AHEAD",
-           "SEARCH_BEHIND", "SEARCH_SPACING", "SPEED_INTEGRAL", "SPEED_PROPORTIONAL"]
 
 
 class PurePursuit(LateralLaw):
@@ -49,15 +37,8 @@ class PurePursuit(LateralLaw):
 
     name = "pure-pursuit"
 
-    def __init__(self, model, reference, *, dt=0.02, limits=None,
-                 lookahead_minimum=LOOKAHEAD_MINIMUM, lookahead_gain=LOOKAHEAD_GAIN,
-                 speed_proportional=SPEED_PROPORTIONAL, speed_integral=SPEED_INTEGRAL,
-                 along_gain=ALONG_GAIN):
-        super().__init__(model, reference, dt=dt, limits=limits,
-                         speed_proportional=speed_proportional, speed_integral=speed_integral,
-                         along_gain=along_gain)
-        self.lookahead_minimum = gain("lookahead_minimum", lookahead_minimum, "m")
-        self.lookahead_gain = gain("lookahead_gain", lookahead_gain, "s")
+    DEFAULTS = {"lookahead_minimum": LOOKAHEAD_MINIMUM, "lookahead_gain": LOOKAHEAD_GAIN}
+    UNITS = {"lookahead_minimum": "m", "lookahead_gain": "s"}
 
     def path(self, states):
         """The searched path: the reference positions (2, count) [m]."""

@@ -21,26 +21,13 @@ import math
 
 import numpy as np
 
-from .base import gain
-from .loops import (
-    ALONG_GAIN,
-    SEARCH_AHEAD,
-    SEARCH_BEHIND,
-    SEARCH_SPACING,
-    SPEED_INTEGRAL,
-    SPEED_PROPORTIONAL,
-    LateralLaw,
-    wrap,
-)
+from .loops import LateralLaw, wrap
 
 CROSS_TRACK_GAIN = 4.0
 """k [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning tasks."""
 SOFTENING_SPEED = 0.1
 """v_soft [m/s], keeps the law finite at low speed; chosen by :func:`flatnr.comparison.tune`
 (the sweep's lowest value: its score changes by less than 10 % over 0.1-0.5 m/s)."""
-
-__all__ = ["ALONG_GAIN", "CROSS_TRACK_GAIN", "SEARCH_AHEAD", "SEARCH_BEHIND", "SEARCH_SPACING",
-           "SOFTENING_SPEED", "SPEED_INTEGRAL", "SPEED_PROPORTIONAL", "Stanley"]
 
 
 class Stanley(LateralLaw):
@@ -58,15 +45,8 @@ class Stanley(LateralLaw):
 
     name = "stanley"
 
-    def __init__(self, model, reference, *, dt=0.02, limits=None,
-                 cross_track_gain=CROSS_TRACK_GAIN, softening_speed=SOFTENING_SPEED,
-                 speed_proportional=SPEED_PROPORTIONAL, speed_integral=SPEED_INTEGRAL,
-                 along_gain=ALONG_GAIN):
-        super().__init__(model, reference, dt=dt, limits=limits,
-                         speed_proportional=speed_proportional, speed_integral=speed_integral,
-                         along_gain=along_gain)
-        self.cross_track_gain = gain("cross_track_gain", cross_track_gain, "1/s")
-        self.softening_speed = gain("softening_speed", softening_speed, "m/s")
+    DEFAULTS = {"cross_track_gain": CROSS_TRACK_GAIN, "softening_speed": SOFTENING_SPEED}
+    UNITS = {"cross_track_gain": "1/s", "softening_speed": "m/s"}
 
     def path(self, states):
         """The searched path: the front axle's positions [m] and heading ψ_f = θ_r + δ_r
