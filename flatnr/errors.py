@@ -64,3 +64,19 @@ def require_count(name, value, fix, *, minimum=1):
     if value < minimum:
         raise ParameterError(name, f"must be >= {minimum}, got {value} ({fix})")
     return int(value)
+
+
+def option_name(parameter, options=None):
+    """The command-line spelling of a library parameter: ``t_final`` → ``--t-final``, or
+    the one ``options`` gives (``{"px0": "--initial px0", "model": "model"}``); a parameter
+    naming several (``"t_final, dt"``) gives them joined by ``/``."""
+    names = [name.strip() for name in str(parameter).split(",")]
+    return "/".join((options or {}).get(name) or "--" + name.replace("_", "-")
+                    for name in names)
+
+
+def argument_message(error, options=None):
+    """A :class:`ParameterError` as the one line of a command line,
+    ``argument --name: what is wrong`` (the name by :func:`option_name`)."""
+    text = str(error).removeprefix(f"{error.parameter}: ")
+    return f"argument {option_name(error.parameter, options)}: {text}"

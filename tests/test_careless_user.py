@@ -10,6 +10,7 @@ import pytest
 
 import flatnr
 from flatnr import barriers, baselines, cli, commonroad, comparison, delay, plants
+from flatnr.comparison import study as comparison_study
 
 TINY = 0.05
 """The horizon [s] of runs whose numbers do not matter."""
@@ -190,7 +191,7 @@ def test_compare_write_failure_leaves_nothing(monkeypatch, tmp_path):
     def fail(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(comparison, "document", fail)
+    monkeypatch.setattr(comparison_study, "document", fail)
     result = comparison.run("nr", "sine", duration=0.1)
     with pytest.raises(OSError):
         comparison.write([], {"sine__nr__free": result}, tmp_path / "x.json")
@@ -201,7 +202,7 @@ def test_compare_write_error_is_one_line_and_no_table(capsys, monkeypatch, tmp_p
     def fail(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(comparison, "write", fail)
-    monkeypatch.setattr(comparison, "compare", lambda *args, **kwargs: [])
+    monkeypatch.setattr(comparison_study, "write", fail)
+    monkeypatch.setattr(comparison_study, "compare", lambda *args, **kwargs: [])
     assert_one_line(*cli_run(capsys, "compare", "--output", str(tmp_path / "x.json")),
                     "--output")

@@ -19,7 +19,10 @@ import pytest
 from flatnr.model import initial_keyword
 
 import flatnr
-from flatnr.cli import main as cli
+from flatnr import cli
+from flatnr.cli import csv_format, initial, plots
+from flatnr.cli import simulate as simulate_command
+from flatnr.system import expressions
 
 SHORT = "2"
 """The horizon of the fast runs (s)."""
@@ -55,7 +58,7 @@ def no_simulation(monkeypatch):
     def simulate(*args, **kwargs):
         raise AssertionError("simulated before checking the arguments")
 
-    monkeypatch.setattr(cli, "simulate", simulate)
+    monkeypatch.setattr(simulate_command, "simulate", simulate)
 
 
 @pytest.mark.parametrize("argv, model, reference, initial", [
@@ -200,7 +203,7 @@ def test_csv_cells_read_back_as_the_same_floats(monkeypatch, extended):
     the decimal and binary ranges) reads back bit for bit with float(); at most 17
     significant digits; rows and columns in order. ``extended=False``: the portable
     path for a long double without a 64-bit significand."""
-    monkeypatch.setattr(cli, "_EXTENDED", extended)
+    monkeypatch.setattr(csv_format, "_EXTENDED", extended)
     values = np.concatenate([EDGE_FLOATS, -np.array(EDGE_FLOATS),
                              _floats_from_bits(30_000 if extended else 3_000, 1),
                              np.random.default_rng(2).standard_normal(10_000) * 10.0,
@@ -263,7 +266,7 @@ def test_drawn_samples_stay_within_a_pixel():
         length = np.maximum(np.einsum("ij,ij->i", chord, chord), 1e-300)
         s = np.clip(np.einsum("ij,ij->i", path - a, chord) / length, 0.0, 1.0)
         distance = np.hypot(*(path - a - s[:, None] * chord).T)
-        assert distance.max() <= span / cli.DRAWN
+        assert distance.max() <= span / plots.DRAWN
 
 
 @pytest.mark.parametrize("argv, names", [
@@ -317,7 +320,7 @@ def test_non_finite_sample_anywhere_is_an_error(capsys, monkeypatch):
         result.inputs[-1, 1] = -np.inf
         return result
 
-    monkeypatch.setattr(cli, "simulate", simulate)
+    monkeypatch.setattr(simulate_command, "simulate", simulate)
     status, out, err = run(capsys, "simulate", "unicycle", "sine", "--t-final", TINY)
     assert_one_line_error(status, out, err, "omega is -inf at t = 0.05 s", "--t-final 0.05")
 
@@ -372,7 +375,7 @@ def test_argparse_errors(capsys, argv, names):
 def _refused_initial_values(model):
     """The initial-value options that flatnr.simulate refuses for ``model`` (asked)."""
     refused = []
-    for key in cli.INITIAL:
+    for key in initial.INITIAL:
         try:
             flatnr.simulate(model, "sine", 100.0, 0.5, dt=0.1, t_final=0.1, **{key: 0.3})
         except flatnr.ParameterError as error:
@@ -396,8 +399,8 @@ def test_help(capsys):
     table = lines[lines.index("initial values per model (any other is refused):") + 1:]
     for name in flatnr.paper.MODELS:
         row = next(line.split() for line in table if line.split()[:1] == [name])
-        assert row[1:] == [f"--{key}" for key in cli.INITIAL if key not in refused[name]]
-    for key in cli.INITIAL:
+        assert row[1:] == [f"--{key}" for key in initial.INITIAL if key not in refused[name]]
+    for key in initial.INITIAL:
         owners = [name for name in flatnr.paper.MODELS if key not in refused[name]]
         options = words[words.index("options:"):]
         entry = options[options.index(f"--{key} X"):].split(" --")[0]
@@ -466,7 +469,7 @@ def test_failed_second_write_leaves_nothing(capsys, tmp_path, monkeypatch):
         stream.write(b"partial")
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(cli, "_plot", plot)
+    monkeypatch.setattr(plots, "plot_run", plot)
     for name in ("r.csv", "old.csv"):
         status, out, err = run(capsys, "simulate", "unicycle", "sine", "--t-final", TINY,
                                "--csv", str(tmp_path / name), "--plot", str(tmp_path / "r.png"))
@@ -609,7 +612,7 @@ def test_figures_t_final_is_checked(capsys, tmp_path):
 def test_initial_keywords_cover_every_model():
     """INITIAL: the initial-value keywords of both models, each once."""
     keys = [initial_keyword(c) for model in flatnr.paper.MODELS.values() for c in model.chain.z]
-    assert sorted(cli.INITIAL) == sorted(set(keys)) and len(cli.INITIAL) == len(set(keys))
+    assert sorted(initial.INITIAL) == sorted(set(keys)) and len(initial.INITIAL) == len(set(keys))
 
 
 def test_subprocess(tmp_path):
@@ -798,15 +801,15 @@ def test_references_refused_without_evaluation(capsys, tmp_path, monkeypatch, te
     anything that is not arithmetic on the allowed names sympy's parse_expr was not even
     called."""
     monkeypatch.chdir(tmp_path)
-    real = cli.parse_expr
+    real = expressions.parse_expr
     parsed = []
 
     def parse_expr(*args, **kwargs):
         parsed.append(args[0])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(cli, "parse_expr", parse_expr)
-    monkeypatch.setattr(cli, "simulate", lambda *a, **k: pytest.fail("simulated"))
+    monkeypatch.setattr(expressions, "parse_expr", parse_expr)
+    monkeypatch.setattr(simulate_command, "simulate", lambda *a, **k: pytest.fail("simulated"))
     assert_one_line_error(*run(capsys, "simulate", "unicycle", text), "argument reference")
     assert files_in(tmp_path) == []
     allowed = ("log(0), t", "1/0, t", "sqrt(-1)*t, t", "t, t, t", "t")
@@ -939,5 +942,5 @@ def test_help_explains_model_and_reference(capsys):
     assert status == 0
     for text in ("FILE.py:NAME", "package.module:NAME", "comma-separated expressions in t",
                  "--initial NAME=VALUE", "required for any other model",
-                 ", ".join(cli.FUNCTIONS), '"20*cos(t/4), 20*sin(t/4)"'):
+                 ", ".join(expressions.FUNCTIONS), '"20*cos(t/4), 20*sin(t/4)"'):
         assert text in words, text

@@ -51,7 +51,11 @@ from hypothesis import (
 from hypothesis import strategies as st
 
 import flatnr
-from flatnr.cli import main as cli
+from flatnr import cli
+from flatnr.cli.initial import INITIAL
+from flatnr.paper.scenarios import MODELS
+from flatnr.system.expressions import FUNCTIONS
+from flatnr.system.references import REFERENCES
 
 EXAMPLES = int(os.environ.get("FLATNR_FUZZ_EXAMPLES", "300"))
 """Examples per fuzz test (the file runs in about 20 s with the default, always the same
@@ -197,7 +201,7 @@ def argument_lists(draw):
     items = [["--t-final", repr(draw(st.floats(1e-3, 0.5)))]] if draw(st.booleans()) else []
     items += [draw(option_items()) for _ in range(draw(st.integers(0, 5)))]
     at = draw(st.integers(0, len(items)))
-    for choices in (cli.MODELS, cli.REFERENCES):
+    for choices in (MODELS, REFERENCES):
         kind = draw(st.integers(0, 29))
         if kind < 28:
             items.insert(at, [draw(st.sampled_from(list(choices)))])
@@ -221,7 +225,7 @@ def affordable(argv):
     if 1e5 < steps < 1e11:
         return False
     if arguments.method == "accurate":
-        initial = [getattr(arguments, key) or 0.0 for key in cli.INITIAL]
+        initial = [getattr(arguments, key) or 0.0 for key in INITIAL]
         return (steps <= 100 and (arguments.alpha or 0.0) <= 1e3
                 and all(abs(x) <= 1e3 for x in initial if not math.isnan(x)))
     return True
@@ -301,8 +305,8 @@ def test_simulate_keeps_the_contract(argv):
 
 
 @FUZZ
-@given(model=st.sampled_from(list(cli.MODELS)), reference=st.sampled_from(list(cli.REFERENCES)),
-       option=st.sampled_from([f"--{key}" for key in cli.INITIAL] + ["--alpha", "--T"]),
+@given(model=st.sampled_from(list(MODELS)), reference=st.sampled_from(list(REFERENCES)),
+       option=st.sampled_from([f"--{key}" for key in INITIAL] + ["--alpha", "--T"]),
        value=st.floats(allow_nan=True, allow_infinity=True))
 @example(model="unicycle", reference="sine", option="--px0", value=1e300)
 @example(model="bicycle", reference="spiral", option="--T", value=1e300)
@@ -345,7 +349,7 @@ ATOMS = st.sampled_from(["t", "pi", "E", "2", "3", "0.5", "1e-3", "1_0", "x", "s
 EXPRESSIONS = st.recursive(ATOMS, lambda inner: st.one_of(
     st.tuples(inner, st.sampled_from(["+", "-", "*", "/", "**", "^", "%", "<", " if t else "]),
               inner).map(lambda parts: f"({parts[0]}{parts[1]}{parts[2]})"),
-    st.tuples(st.sampled_from([*cli.FUNCTIONS, "open", "eval", "getattr", "Symbol"]),
+    st.tuples(st.sampled_from([*FUNCTIONS, "open", "eval", "getattr", "Symbol"]),
               inner).map(lambda parts: f"{parts[0]}({parts[1]})"),
     inner.map(lambda expression: f"-{expression}")), max_leaves=8)
 """Expressions over ATOMS, mostly well formed, some with a part to be refused."""

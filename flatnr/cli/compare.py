@@ -2,24 +2,26 @@
 command line."""
 
 import json
-import os
 import sys
 from pathlib import Path
 
-from ..comparison import baselines, tasks
+from .. import output as outputs
+from ..comparison import baselines, study, tasks
 from ..comparison.study import (
     CONTROLLERS,
     RECORDED,
     STORED_CONTROLLERS,
-    compare,
     json_value,
     table,
     trajectories_path,
     trajectory_key,
-    write,
 )
 from ..errors import ParameterError
-from .main import CommandLineError, _parameter_message, progress_bar
+from ..progress import progress_bar
+from .errors import CommandLineError, parameter_message
+
+HELP = "NR against the baseline controllers"
+DESCRIPTION = study.DESCRIPTION
 
 
 def _names(text, known, what):
@@ -52,15 +54,6 @@ def add_arguments(parser):
                              "comparison/results.json (and its trajectories)")
 
 
-def _check_output(output):
-    """ParameterError naming ``output`` unless the nearest existing folder above it is a
-    writable directory (checked before the runs, which take minutes)."""
-    existing = next(p for p in Path(os.path.abspath(output)).parents if p.exists())
-    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-        raise ParameterError("output", f"cannot write {str(output)!r}: {str(existing)!r} is "
-                                       f"not a writable directory")
-
-
 def main(arguments):
     """Run the ``compare`` command on parsed ``arguments``; return the exit status.
 
@@ -90,23 +83,23 @@ def main(arguments):
         if output is not None and (output.is_dir() or output.suffix != ".json"):
             raise ParameterError("output", f"{output} is not a .json file path; give one")
         if output is not None:
-            _check_output(output)
+            outputs.check_directory("output", output.parent)
         runs = {}
 
         def keep(row, result):
             if output is not None and row["controller"] in STORED_CONTROLLERS:
                 runs[trajectory_key(row["task"], row["controller"], row["limits"])] = result
 
-        rows = compare(chosen, controllers, progress=progress_bar, keep=keep)
+        rows = study.compare(chosen, controllers, progress=progress_bar, keep=keep)
     except ParameterError as error:
-        raise CommandLineError(_parameter_message(error)) from None
+        raise CommandLineError(parameter_message(error)) from None
     if output is not None:
         try:
-            write(rows, runs, output)
+            study.write(rows, runs, output)
         except OSError as error:
+            reason = getattr(error, "reason", None) or error.strerror or error
             raise CommandLineError(f"argument {'--record' if arguments.record else '--output'}"
-                                   f": cannot write {str(output)!r}: "
-                                   f"{error.strerror or error}") from None
+                                   f": cannot write {str(output)!r}: {reason}") from None
     if arguments.json:
         keys = ("task", "controller", "limits", "rms_error", "max_error", "step_us_mean",
                 "step_us_p99")

@@ -26,7 +26,6 @@ import inspect
 import itertools
 import json
 import math
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +34,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ParameterError, require_number
+from ..output import write_files
 from . import baselines
 from . import tasks as tracking_tasks
 from .baselines.loops import FlatReference, check_limits, check_period, wrap
@@ -582,7 +582,7 @@ def write(rows, runs, output):
     """Write a recording: :func:`document` of ``rows`` as JSON to ``output``, and the
     positions (p_x, p_y) [m] every ``STORED_EVERY`` control instants of ``runs``
     (key → :class:`Run`) as compressed arrays of shape (2, count) next to it
-    (:func:`trajectories_path`). Both are written to a temporary file and renamed.
+    (:func:`trajectories_path`), all or none (:func:`flatnr.output.write_files`).
 
     Returns
     -------
@@ -592,19 +592,11 @@ def write(rows, runs, output):
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     arrays = {key: result.states[::STORED_EVERY, :2].T.copy() for key, result in runs.items()}
-    stored = trajectories_path(output)
-    temporaries = (stored.with_name(f".{stored.stem}.{os.getpid()}.tmp.npz"),
-                   output.with_name(f".{output.name}.{os.getpid()}.tmp"))
-    try:
-        np.savez_compressed(temporaries[0], **arrays)
-        temporaries[1].write_text(json.dumps(document(rows), indent=1, allow_nan=False,
-                                             ensure_ascii=False) + "\n")
-    except BaseException:
-        for temporary in temporaries:
-            temporary.unlink(missing_ok=True)
-        raise
-    os.replace(temporaries[0], stored)
-    os.replace(temporaries[1], output)
+    write_files({
+        trajectories_path(output): lambda stream: np.savez_compressed(stream, **arrays),
+        output: lambda stream: stream.write((json.dumps(document(rows), indent=1,
+                                                        allow_nan=False, ensure_ascii=False)
+                                             + "\n").encode())})
     return output
 
 

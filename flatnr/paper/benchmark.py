@@ -43,6 +43,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ParameterError
+from ..output import write_files
 from ..simulation import kernels
 from ..simulation.batch import simulate_batch
 from ..simulation.run import SINGULAR_TOLERANCE, _initial_state
@@ -469,9 +470,9 @@ def check_output(output):
 
 
 def write(results, output):
-    """Write ``results`` as JSON to ``output`` atomically (temporary file, then rename)."""
+    """Write ``results`` as JSON to ``output`` atomically (:func:`flatnr.output.write_files`:
+    a temporary file, then a rename; nothing is left behind on failure)."""
     output.parent.mkdir(parents=True, exist_ok=True)
-    temporary = output.with_name(f".{output.name}.{os.getpid()}.tmp")
-    temporary.write_text(json.dumps(results, indent=2) + "\n")
-    os.replace(temporary, output)
+    text = (json.dumps(results, indent=2) + "\n").encode()
+    write_files({output: lambda stream: stream.write(text)})
     return output

@@ -12,9 +12,8 @@ The paper does not give the initial speed, steering angle and acceleration; the
 defaults of the models are ours: v0 = 1 m/s, δ0 = 0, a0 = 0 (:data:`OUR_CHOICES`).
 """
 
+import functools
 import math
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +22,7 @@ import matplotlib.pyplot as plt
 
 from .. import plotting
 from ..errors import ParameterError
+from ..output import write_files
 from ..simulation.run import simulate
 from ..system.references import get_reference
 from .scenarios import get_model, setting
@@ -237,8 +237,8 @@ def write_all(outdir, formats=("png", "pdf"), progress=None, *, t_final=None, me
     shortens the horizon, for a quick look), then draws and saves each figure of
     :data:`FIGURES` in every format. ``progress(done, total, message)`` is called
     after each run and after each figure (total = runs to simulate + figures). The
-    figures are drawn into a temporary folder inside ``outdir`` and moved in only when
-    all are drawn, so a failure leaves no partial set. Returns the written paths, in
+    figures are written all or none (:func:`flatnr.output.write_files`), so a failure
+    leaves no partial set. Returns the written paths, in
     order.
     """
     formats = tuple(formats)
@@ -259,26 +259,24 @@ def write_all(outdir, formats=("png", "pdf"), progress=None, *, t_final=None, me
             progress(done_runs, total, message)
 
     runs.update(simulate_scenarios(needed, method=method, t_final=t_final, progress=step))
-    done = len(needed)
     outdir.mkdir(parents=True, exist_ok=True)
-    names = []
-    with tempfile.TemporaryDirectory(dir=outdir, prefix=".figures-") as staging:
-        for paper_figure in FIGURES:
+    paths = [outdir / f"{paper_figure.name}.{extension}" for paper_figure in FIGURES
+             for extension in formats]
+    blocked = [path for path in paths if path.is_dir()]
+    if blocked:
+        raise ParameterError("outdir", f"{blocked[0]} is a directory where a figure goes; "
+                                       f"move it away")
+
+    def drawn():
+        for done, paper_figure in enumerate(FIGURES, start=len(needed) + 1):
             fig = paper_figure.make(runs)
             try:
                 for extension in formats:
-                    name = f"{paper_figure.name}.{extension}"
-                    fig.savefig(Path(staging) / name, format=extension)
-                    names.append(name)
+                    yield (outdir / f"{paper_figure.name}.{extension}",
+                           functools.partial(fig.savefig, format=extension))
             finally:
                 plt.close(fig)
-            done += 1
             if progress is not None:
                 progress(done, total, f"drew {paper_figure.name} ({', '.join(formats)})")
-        blocked = [name for name in names if (outdir / name).is_dir()]
-        if blocked:
-            raise ParameterError("outdir", f"{outdir / blocked[0]} is a directory where a "
-                                           f"figure goes; move it away")
-        for name in names:
-            os.replace(Path(staging) / name, outdir / name)
-    return [outdir / name for name in names]
+
+    return write_files(drawn())

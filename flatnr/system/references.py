@@ -8,6 +8,7 @@ from sympy.core.function import AppliedUndef
 
 from ..errors import ParameterError, require_number
 from ..symbols import t
+from .expressions import parse_expressions
 
 
 class Reference:
@@ -17,7 +18,7 @@ class Reference:
     ``position(t)`` returns r(t) as a tuple of floats for a float ``t`` (the
     per-step call of the simulator). ``start``, when given, is the paper's initial
     position paired with this reference (§V). Build one with
-    :meth:`from_expressions` or :meth:`from_callable`.
+    :meth:`from_expressions`, :meth:`from_text` or :meth:`from_callable`.
     """
 
     def __init__(self, name, m, derivatives, position, *, start=None, expressions=None):
@@ -91,6 +92,30 @@ class Reference:
 
         return cls(name, expressions.rows, derivatives, None, start=start,
                    expressions=expressions)
+
+    @classmethod
+    def from_text(cls, text, *, name=None, start=None):
+        """From comma-separated expressions in ``t``, one per component:
+        ``Reference.from_text("20*cos(t/4), 20*sin(t/4)")``.
+
+        The text may hold numbers, ``t``, ``pi``, ``E``, ``+ - * / **`` and the elementary
+        functions of :data:`flatnr.system.expressions.FUNCTIONS`, nothing else; it is
+        checked before sympy reads it (:func:`~flatnr.system.expressions.parse_expressions`),
+        so no other Python runs. ``name`` defaults to the text.
+
+        Raises
+        ------
+        ParameterError
+            Naming ``text``, for any other text.
+        """
+        expressions = parse_expressions(text, "text")
+        try:
+            return cls.from_expressions(expressions, name=text.strip() if name is None
+                                        else name, start=start)
+        except ParameterError as error:
+            if error.parameter != "expressions":
+                raise
+            raise ParameterError("text", str(error).removeprefix("expressions: ")) from None
 
     @classmethod
     def from_callable(cls, function, m, *, name="reference", start=None):

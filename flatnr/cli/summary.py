@@ -1,0 +1,43 @@
+"""The summary ``simulate`` prints: a JSON document (:func:`summary`) or a few lines
+(:func:`text`)."""
+
+from ..system.references import REFERENCES
+
+AFTER = 20.0
+"""Start of the window of the maximum error (s): §V's transients are over by then."""
+
+
+def summary(result, t_final, wall_time):
+    """The summary of a :class:`flatnr.Simulation` (the ``--json`` document)."""
+    window = result.t >= AFTER
+    return {
+        "model": result.model.name,
+        "reference": result.reference.name,
+        "parameters": {
+            "alpha": result.alpha, "T": result.T, "dt": result.dt, "t_final": t_final,
+            "controller": result.controller, "method": result.method,
+            "initial_state": dict(zip(result.z_names, result.z[0].tolist(), strict=True)),
+        },
+        "final_error": float(result.error[-1]),
+        "max_error_after_20s": float(result.error[window].max()) if window.any() else None,
+        "wall_time_s": wall_time,
+    }
+
+
+def text(document):
+    """The human summary of :func:`summary`."""
+    p = document["parameters"]
+    late = document["max_error_after_20s"]
+    return "\n".join([
+        f"{document['model']} tracking "
+        + (f"the {document['reference']}" if document["reference"] in REFERENCES else
+           f"r(t) = ({document['reference']})")
+        + f": alpha = {p['alpha']:g}, "
+        f"T = {p['T']:g}, dt = {p['dt']:g}, t_final = {p['t_final']:g} s, "
+        f"{p['controller']} controller, {p['method']}",
+        "start: " + ", ".join(f"{name} = {value:g}" for name, value in p["initial_state"].items()),
+        f"final error {document['final_error']:.3g} m, max error after {AFTER:g} s "
+        + (f"n/a (t_final < {AFTER:g} s)" if late is None else f"{late:.3g} m"),
+        f"wall time {document['wall_time_s']:.3g} s",
+    ])
+
