@@ -128,18 +128,17 @@ def _pair(name, value):
         raise ParameterError("limits", f"give (low, high) for {name!r}, got {value!r}")
     low, high = (-math.inf if value[0] is None else value[0],
                  math.inf if value[1] is None else value[1])
+    not_numbers = f"the limits of {name!r} must be numbers (or None for no bound), got {value!r}"
     for bound in (low, high):
         if isinstance(bound, bool) or not isinstance(bound, int | float | np.number):
-            raise ParameterError("limits", f"the limits of {name!r} must be numbers (or None "
-                                           f"for no bound), got {value!r}")
+            raise ParameterError("limits", not_numbers)
         try:
             number = float(bound)
         except OverflowError:
             raise ParameterError("limits", f"the limits of {name!r} are beyond the float range, "
                                            f"got {value!r}; give None for no bound") from None
         if math.isnan(number):
-            raise ParameterError("limits", f"the limits of {name!r} must be numbers (or None "
-                                           f"for no bound), got {value!r}")
+            raise ParameterError("limits", not_numbers)
     if not low < high:
         raise ParameterError("limits", f"the limits of {name!r} need low < high, got "
                                        f"{value!r}")

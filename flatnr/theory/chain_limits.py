@@ -194,12 +194,8 @@ def accuracy_floor(k, T, omega):
 
     Parameters
     ----------
-    k : int
-        Derivative order of the flat chain (>= 0).
-    T : float or array_like
-        Prediction horizon T > 0 [s].
-    omega : float or array_like
-        Angular frequency ω > 0 of the reference [rad/s].
+    k, T, omega
+        As in :func:`steady_errors` (``T`` and ``omega`` broadcast together).
 
     Returns
     -------
