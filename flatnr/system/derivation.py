@@ -23,7 +23,9 @@ import sympy as sp
 
 from ..errors import ParameterError
 from ..symbols import derivative_order
-from .derivation_state import Problem, State, evaluate, show
+from .derivation_orders import orders_before_solving
+from .derivation_progress import Budget
+from .derivation_state import Problem, State, evaluate, show, simplified
 from .derivation_steps import STEPS
 
 MAX_ORDER = 6
@@ -37,47 +39,50 @@ def _stuck(state):
     raise ParameterError(
         "parametrisation",
         f"cannot derive Φ: after differentiating the flat output {state.level} times "
-        f"(the limit, flatnr.derivation.MAX_ORDER), {left} are not determined (equations "
-        f"left: {equations}); pass parametrisation= (Φ by hand)")
+        f"(the highest order Φ needs, or flatnr.derivation.MAX_ORDER), {left} are not "
+        f"determined: the equations left ({equations}) are outside the solver's patterns; "
+        f"pass parametrisation= (Φ by hand)")
 
 
-def _solve(state):
+def _solve(state, limit):
     """Every complete branch from ``state``: a list of finished states."""
+    problem = state.problem
     while not state.done():
+        problem.budget.report(state.level, [s for s in problem.states + problem.inputs
+                                            if s in state.unknowns])
         state.check_consistent()
         for step in STEPS:
             branches = step(state)
             if branches is not None:
                 break
         else:
-            if state.level >= MAX_ORDER:
+            if state.level >= limit:
                 _stuck(state)
             state.next_level()
             continue
         if len(branches) > 1:
-            return [done for branch in branches for done in _solve(branch)]
+            return [done for branch in branches for done in _solve(branch, limit)]
         state = branches[0]
     return [state]
 
 
-def _admissible(parametrisation):
-    """Whether Φ keeps the sympy sign assumptions of the states and inputs at random flat
-    states (where it is finite)."""
-    tests = (("is_positive", lambda v: v > 0), ("is_negative", lambda v: v < 0),
-             ("is_nonnegative", lambda v: v >= 0), ("is_nonpositive", lambda v: v <= 0),
-             ("is_nonzero", lambda v: v != 0))
+def _contradiction(parametrisation):
+    """The sympy sign assumption of a state or input that Φ breaks at random flat states
+    (where it is finite), as ``"v is declared positive"``; None when Φ keeps them all."""
+    tests = (("positive", lambda v: v > 0), ("negative", lambda v: v < 0),
+             ("nonnegative", lambda v: v >= 0), ("nonpositive", lambda v: v <= 0),
+             ("nonzero", lambda v: v != 0))
     for symbol, expression in parametrisation.items():
-        holds = [test for name, test in tests if getattr(symbol, name)]
-        if not holds:
-            continue
         value = evaluate(expression, seed=1)
         value = value[np.isfinite(value)]
-        if not all(np.all(test(value)) for test in holds):
-            return False
-    return True
+        for name, test in tests:
+            if getattr(symbol, f"is_{name}") and not np.all(test(value)):
+                return f"{symbol.name} is declared {name}"
+    return None
 
 
-def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=()):
+def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=(), *,
+                             name=None, derivation_seconds=None):
     """Every flat parametrisation Φ the solver finds, one per sign choice (§II-B).
 
     Parameters
@@ -90,6 +95,13 @@ def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=(
         ``y = h(x)``, m expressions in the states and parameters.
     parameters : sequence of sympy.Symbol or dict, optional
         The other symbols (a FlatModel's ``{symbol: (value, unit)}`` works too).
+    name : str, optional
+        The model's name, for the messages and the progress line.
+    derivation_seconds : float, optional
+        The time budget [s]; by default the environment variable
+        ``FLATNR_DERIVATION_SECONDS``, else 60 s
+        (:mod:`flatnr.system.derivation_progress`). On a terminal, a line on standard
+        error shows the level reached and the unknowns left.
 
     Returns
     -------
@@ -103,23 +115,38 @@ def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=(
     Raises
     ------
     ParameterError
-        For a bad declaration, or when the solver cannot derive Φ (the message names
-        the unknowns left).
+        For a bad declaration; before any equation is solved, when y is not a flat output
+        (its derivatives are dependent, or a state needs an integration: names
+        ``flat_output``) or the orders of Φ of the inputs do not sum to n (§III-C: names
+        ``inputs``); when the solver cannot derive Φ (the message names the unknowns
+        left); when the budget is spent (where it stopped, and how to go on).
     """
-    problem = Problem(states, inputs, dynamics, flat_output, parameters)
-    branches = []
-    for state in _solve(State(problem)):
-        values = state.resolved()
-        phi = {s: sp.simplify(values[s]) for s in problem.states + problem.inputs}
-        if _admissible(phi):
-            branches.append((", ".join(text for _, _, text in state.choices), phi))
+    problem = Problem(states, inputs, dynamics, flat_output, parameters,
+                      Budget(derivation_seconds, name))
+    try:
+        expected = orders_before_solving(problem, MAX_ORDER, problem.budget, name)
+        limit = max(expected.values()) if expected else MAX_ORDER
+        branches, refused = [], []
+        for state in _solve(State(problem), limit):
+            values = state.resolved()
+            phi = {s: simplified(values[s]) for s in problem.states + problem.inputs}
+            choice = ", ".join(text for _, _, text in state.choices)
+            reason = _contradiction(phi)
+            if reason is None:
+                branches.append((choice, phi))
+            else:
+                refused.append(f"{choice or 'the only branch'}: {reason}")
+    finally:
+        problem.budget.close()
     if not branches:
-        raise ParameterError("parametrisation", "every branch of Φ contradicts the sympy "
-                             "assumptions of the states or inputs; check them")
+        raise ParameterError("parametrisation", f"every branch of Φ contradicts the sympy "
+                             f"assumptions of the states or inputs ({'; '.join(refused)}); "
+                             f"check them")
     return branches
 
 
-def derive_parametrisation(states, inputs, dynamics, flat_output, parameters=()):
+def derive_parametrisation(states, inputs, dynamics, flat_output, parameters=(), *, name=None,
+                           derivation_seconds=None):
     """The flat parametrisation Φ, derived from the dynamics and the flat output (§II-B).
 
     Parameters are those of :func:`parametrisation_branches`.
@@ -138,7 +165,8 @@ def derive_parametrisation(states, inputs, dynamics, flat_output, parameters=())
         sign of a symbol, or pick one from :func:`parametrisation_branches` and pass it
         as ``parametrisation=``).
     """
-    branches = parametrisation_branches(states, inputs, dynamics, flat_output, parameters)
+    branches = parametrisation_branches(states, inputs, dynamics, flat_output, parameters,
+                                        name=name, derivation_seconds=derivation_seconds)
     if len(branches) == 1:
         return branches[0][1]
     names = [name for name, _ in branches]

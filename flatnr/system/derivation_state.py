@@ -7,7 +7,6 @@ symbol (so its sympy assumptions still count), and equations are compared with z
 random points rather than simplified to it.
 """
 
-import itertools
 import re
 
 import numpy as np
@@ -19,6 +18,8 @@ from .declaration import symbol_sequence
 
 POINTS = 200
 """Random points of the numeric checks (identically zero, assumptions of a branch)."""
+SIMPLIFY_OPERATIONS = 40
+"""Size (sympy's count_ops) up to which an expression is given to ``sympy.simplify``."""
 _SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 _DOTS = {1: "\u1e8f", 2: "\u00ff"}
@@ -40,16 +41,37 @@ def show(expression):
 
 
 def simplified(expression):
-    """sympy's simplification, multiple angles written out again (sin 2q = 2 sin q cos q):
-    the patterns below look for sin q and cos q."""
+    """A bounded canonical form: multiple angles written out (sin 2q = 2 sin q cos q, the
+    patterns look for sin q and cos q), sin² q written 1 - cos² q, and the rational
+    function's numerator and denominator cancelled; sympy's ``simplify`` only on small
+    expressions (its time is unbounded on large ones: minutes on a quadrotor)."""
     expression = sp.sympify(expression)
     if expression.is_number or expression.is_Symbol:
         return expression
-    expression = sp.simplify(expression)
-    return sp.expand_trig(expression) if expression.has(sp.sin, sp.cos, sp.tan) else expression
+    if expression.has(sp.sin, sp.cos, sp.tan):
+        expression = _pythagorean(sp.expand_trig(expression))
+    if sp.count_ops(expression) <= SIMPLIFY_OPERATIONS:
+        expression = sp.simplify(expression)
+        if expression.has(sp.sin, sp.cos, sp.tan):
+            expression = _pythagorean(sp.expand_trig(expression))
+        return expression
+    return sp.cancel(expression)
 
 
-def _random_values(symbols, rng):
+def _pythagorean(expression):
+    """``expression`` with every even power of sin q written through cos² q = 1 - sin² q."""
+    def rewrite(power):
+        return (1 - sp.cos(power.base.args[0]) ** 2) ** (power.exp // 2) \
+            * power.base ** (power.exp % 2)
+
+    even = {p for p in expression.atoms(sp.Pow)
+            if isinstance(p.base, sp.sin) and p.exp.is_Integer and p.exp >= 2}
+    if not even:
+        return expression
+    return sp.expand(expression.xreplace({p: rewrite(p) for p in even}))
+
+
+def random_values(symbols, rng):
     values = []
     for symbol in symbols:
         if symbol.is_positive or symbol.is_nonnegative:
@@ -66,7 +88,7 @@ def evaluate(expression, seed=0):
     symbols = sorted(expression.free_symbols, key=lambda s: s.name)
     function = sp.lambdify(symbols, expression, "numpy")
     with np.errstate(all="ignore"):
-        value = np.asarray(function(*_random_values(symbols, np.random.default_rng(seed))))
+        value = np.asarray(function(*random_values(symbols, np.random.default_rng(seed))))
     value = np.broadcast_to(value, (POINTS,))
     if np.iscomplexobj(value):
         value = np.where(np.abs(value.imag) > 1e-12, np.nan, value.real)
@@ -74,9 +96,12 @@ def evaluate(expression, seed=0):
 
 
 class Problem:
-    """The declaration: states, inputs, dynamics, flat output, parameters, checked."""
+    """The declaration: states, inputs, dynamics, flat output, parameters, checked; the
+    derivation's budget."""
 
-    def __init__(self, states, inputs, dynamics, flat_output, parameters):
+    def __init__(self, states, inputs, dynamics, flat_output, parameters, budget):
+        self.budget = budget
+        """The :class:`~flatnr.system.derivation_progress.Budget`, checked by the steps."""
         self.states = symbol_sequence("states", states)
         self.inputs = symbol_sequence("inputs", inputs)
         self.parameters = symbol_sequence("parameters", parameters)
@@ -106,6 +131,7 @@ class Problem:
                 raise ParameterError(part, f"the symbols {sorted(s.name for s in extra)} are "
                                            f"not declared; add them to parameters=")
         self.derivatives = {(u, 0): u for u in self.inputs}
+        self._outputs, self._gradients = [list(self.flat_output)], []
 
     def input_derivative(self, u, k):
         """The unknown ``u^(k)``."""
@@ -113,15 +139,31 @@ class Problem:
             self.derivatives[(u, k)] = sp.Symbol(f"{u.name}^({k})", real=True)
         return self.derivatives[(u, k)]
 
-    def differentiate(self, expression, order):
-        """d/dt of ``expression`` (in x, u, …, u^(order-1)) along the dynamics."""
-        result = sum(sp.diff(expression, x) * f
-                     for x, f in zip(self.states, self.dynamics, strict=True))
-        for u, k in itertools.product(self.inputs, range(order)):
-            symbol = self.input_derivative(u, k)
-            if expression.has(symbol):
-                result += sp.diff(expression, symbol) * self.input_derivative(u, k + 1)
-        return sp.expand_mul(result)
+    def columns(self, level):
+        """What ``y^(level)`` depends on: ``x, u, …, u^(level-1)``."""
+        return list(self.states) + [self.input_derivative(u, k)
+                                    for k in range(level) for u in self.inputs]
+
+    def gradients(self, level):
+        """``[{symbol: ∂y_i^(level)/∂symbol}]`` over :meth:`columns` (nonzero ones), kept."""
+        while len(self._gradients) <= level:
+            order = len(self._gradients)
+            self._gradients.append([
+                {c: sp.diff(e, c) for c in self.columns(order) if e.has(c)}
+                for e in self.output_derivatives(order)])
+        return self._gradients[level]
+
+    def output_derivatives(self, level):
+        """``y^(level)`` along the dynamics, in x, u, …, u^(level-1), kept once computed."""
+        while len(self._outputs) <= level:
+            order = len(self._outputs)
+            rates = dict(zip(self.states, self.dynamics, strict=True))
+            rates.update({self.input_derivative(u, k): self.input_derivative(u, k + 1)
+                          for k in range(order) for u in self.inputs})
+            self._outputs.append([
+                sp.expand_mul(sp.Add(*(g * rates[c] for c, g in gradient.items())))
+                for gradient in self.gradients(order - 1)])
+        return self._outputs[level]
 
 
 def expression_sequence(name, values):
@@ -181,6 +223,11 @@ class State:
             values = changed
         return values
 
+    def simplified(self, expression):
+        """:func:`simplified`, after a check of the budget."""
+        self.problem.budget.check()
+        return simplified(expression)
+
     def vanishes(self, expression):
         """Whether ``expression`` is identically zero (sympy, then random points)."""
         expression = sp.sympify(expression)
@@ -192,21 +239,20 @@ class State:
 
     def next_level(self):
         self.level += 1
-        if self.level > 0:
-            self.lhs = [self.problem.differentiate(e, self.level) for e in self.lhs]
+        self.lhs = self.problem.output_derivatives(self.level)
         for i, expression in enumerate(self.lhs, start=1):
-            equation = simplified(self.without_known_angles(expression.xreplace(
+            equation = self.simplified(self.without_known_angles(expression.xreplace(
                 self.substituted)) - flat_output_derivative(i, self.level))
             self.equations.append(equation)
 
     def solve(self, symbol, value):
         """Record ``symbol = value`` and substitute it into what is left."""
-        value = simplified(value)
+        value = self.simplified(value)
         if self.unknowns_of(value):
             self.substituted = {s: e.xreplace({symbol: value})
                                 for s, e in self.substituted.items()}
             self.substituted[symbol] = value
-            self.equations = [simplified(e.xreplace({symbol: value})) for e in self.equations]
+            self.equations = [self.simplified(e.xreplace({symbol: value})) for e in self.equations]
         else:
             self.determine(symbol, value)
         self.equations = [e for e in self.equations if not self.vanishes(e)]
@@ -216,7 +262,7 @@ class State:
         angles with it expanded (sympy writes cos(atan2(b, a)) = a/sqrt(a² + b²) …)."""
         self.known[symbol] = value
         if any(e.has(sp.sin, sp.cos, sp.tan) for e in self.equations):
-            self.equations = [simplified(self.without_known_angles(e)) for e in self.equations]
+            self.equations = [self.simplified(self.without_known_angles(e)) for e in self.equations]
 
     def without_known_angles(self, expression):
         """``expression`` with sin, cos, tan of the determined unknowns written out."""

@@ -66,6 +66,7 @@ def _step_linear(state, tier):
     best = None
     for index, equation in enumerate(state.equations):
         for unknown in sorted(state.unknowns_of(equation), key=lambda s: s.name):
+            state.problem.budget.check()
             found = _linear(equation, unknown)
             if found is None:
                 continue
@@ -113,6 +114,7 @@ def _angles(state, expression):
 
 def _step_polar(state):
     for (i, first), (j, second) in itertools.combinations(enumerate(state.equations), 2):
+        state.problem.budget.check()
         (m1, c1), (m2, c2) = _split(state, first), _split(state, second)
         for angle in sorted(_angles(state, m1) & _angles(state, m2), key=lambda s: s.name):
             for direction, solution in _DIRECTIONS:
@@ -183,6 +185,7 @@ def _step_tan(state):
     ``tan q = Y``, the principal branch -π/2 < q < π/2)."""
     cosine, sine = sp.Dummy("c"), sp.Dummy("s")
     for index, equation in enumerate(state.equations):
+        state.problem.budget.check()
         unknowns = state.unknowns_of(equation)
         if len(unknowns) != 1:
             continue
@@ -223,6 +226,7 @@ def _step_eliminate(state):
     for (i, first), (j, second) in itertools.combinations(enumerate(state.equations), 2):
         common = state.unknowns_of(first) & state.unknowns_of(second)
         for unknown in sorted(common, key=lambda s: s.name):
+            state.problem.budget.check()
             found1, found2 = _linear(first, unknown), _linear(second, unknown)
             if found1 is None or found2 is None:
                 continue

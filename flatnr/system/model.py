@@ -27,7 +27,7 @@ from ..symbols import (
 from . import cache
 from .chain import FlatChain
 from .controllers import Controllers
-from .declaration import symbol_sequence
+from .declaration import check_order_count, symbol_sequence
 from .numeric import NumericModel
 
 CHECK_POINTS = 24
@@ -229,21 +229,7 @@ class FlatModel:
         if any(order < 0 for order in orders.values()) or chain.r < 2:
             raise ParameterError("parametrisation", "Φ of the inputs must use y^(2) at least "
                                  "(k = r - 2 >= 0, §III)")
-        n, total = len(self.states), sum(orders.values())
-        if n != total:
-            listed = ", ".join(f"{u.name}: {o}" for u, o in orders.items())
-            count = abs(n - total)
-            difference = (f"{count} component{'s' * (count > 1)} "
-                          f"{'fewer' if total > n else 'more'}")
-            raise ParameterError(
-                "inputs",
-                f"no dynamic extension of the inputs fits §III-C's construction for the "
-                f"{self.name}: Φ of the inputs uses y up to the orders {listed}, which sum to "
-                f"{total}, but there are n = {n} states; z = (x, u, u̇, …) then has "
-                f"{difference} than w = (ỹ, ν) whatever k, and Assumption 4 "
-                f"(z and w of the same dimension, ∂Φ/∂w invertible) cannot hold. Declare inputs "
-                f"whose orders sum to n (a static change of inputs, e.g. one that Φ gives from "
-                f"lower derivatives)")
+        check_order_count(self.name, len(self.states), orders)
         late = [x.name for x, order in chain.state_orders.items() if order > chain.k + 1]
         if late:
             raise ParameterError("parametrisation", f"Φ of the states {late} uses "
