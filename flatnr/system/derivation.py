@@ -50,6 +50,8 @@ def _solve(state, limit):
     while not state.done():
         problem.budget.report(state.level, [s for s in problem.states + problem.inputs
                                             if s in state.unknowns])
+        if not state.from_dynamics and state.states_done():
+            state.use_dynamics()
         state.check_consistent()
         for step in STEPS:
             branches = step(state)

@@ -13,13 +13,15 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ParameterError
-from ..symbols import flat_output_derivative
+from ..symbols import chain_derivative, flat_output_derivative
 from .declaration import symbol_sequence
 
 POINTS = 200
 """Random points of the numeric checks (identically zero, assumptions of a branch)."""
 SIMPLIFY_OPERATIONS = 40
 """Size (sympy's count_ops) up to which an expression is given to ``sympy.simplify``."""
+CANCEL_OPERATIONS = 400
+"""Size up to which a rational expression is cancelled (``sympy.cancel`` expands)."""
 _SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 _DOTS = {1: "\u1e8f", 2: "\u00ff"}
@@ -40,35 +42,50 @@ def show(expression):
     return _NAME.sub(_show_name, sp.sstr(expression))
 
 
-def simplified(expression):
+def simplified(expression, circles=None):
     """A bounded canonical form: multiple angles written out (sin 2q = 2 sin q cos q, the
     patterns look for sin q and cos q), sin² q written 1 - cos² q, and the rational
-    function's numerator and denominator cancelled; sympy's ``simplify`` only on small
-    expressions (its time is unbounded on large ones: minutes on a quadrotor)."""
+    function's numerator and denominator cancelled up to a size; sympy's ``simplify`` only
+    on small expressions (their time is unbounded on large ones: minutes on a quadrotor).
+    Whether an expression vanishes is decided at random points, not by its form.
+    ``circles`` ({s: c}) are symbols with s² + c² = 1, s² written 1 - c² too."""
     expression = sp.sympify(expression)
     if expression.is_number or expression.is_Symbol:
         return expression
     if expression.has(sp.sin, sp.cos, sp.tan):
         expression = _pythagorean(sp.expand_trig(expression))
-    if sp.count_ops(expression) <= SIMPLIFY_OPERATIONS:
+    expression = _on_circles(expression, circles or {})
+    size = sp.count_ops(expression)
+    if size <= SIMPLIFY_OPERATIONS:
         expression = sp.simplify(expression)
         if expression.has(sp.sin, sp.cos, sp.tan):
             expression = _pythagorean(sp.expand_trig(expression))
         return expression
-    return sp.cancel(expression)
+    return sp.cancel(expression) if size <= CANCEL_OPERATIONS else expression
+
+
+def _on_circles(expression, circles):
+    """``expression`` with every even power of a symbol s of ``circles`` ({s: c}, s² + c² = 1)
+    written through c."""
+    even = {p for p in expression.atoms(sp.Pow)
+            if p.base in circles and p.exp.is_Integer and p.exp >= 2}
+    if not even:
+        return expression
+    return expression.xreplace({p: sp.expand((1 - circles[p.base] ** 2) ** (p.exp // 2))
+                                * p.base ** (p.exp % 2) for p in even})
 
 
 def _pythagorean(expression):
     """``expression`` with every even power of sin q written through cos² q = 1 - sin² q."""
     def rewrite(power):
-        return (1 - sp.cos(power.base.args[0]) ** 2) ** (power.exp // 2) \
+        return sp.expand((1 - sp.cos(power.base.args[0]) ** 2) ** (power.exp // 2)) \
             * power.base ** (power.exp % 2)
 
     even = {p for p in expression.atoms(sp.Pow)
             if isinstance(p.base, sp.sin) and p.exp.is_Integer and p.exp >= 2}
     if not even:
         return expression
-    return sp.expand(expression.xreplace({p: rewrite(p) for p in even}))
+    return expression.xreplace({p: rewrite(p) for p in even})
 
 
 def random_values(symbols, rng):
@@ -132,6 +149,14 @@ class Problem:
                                            f"not declared; add them to parameters=")
         self.derivatives = {(u, 0): u for u in self.inputs}
         self._outputs, self._gradients = [list(self.flat_output)], []
+        self.circles = {}
+        """{sin(q): cos(q)} of the symbols :meth:`circle_symbols` made."""
+
+    def circle_symbols(self, angle):
+        """The symbols ``sin(q)``, ``cos(q)`` standing for sin and cos of a determined q."""
+        sine = sp.Symbol(f"sin({angle.name})", real=True)
+        self.circles[sine] = sp.Symbol(f"cos({angle.name})", real=True)
+        return sine, self.circles[sine]
 
     def input_derivative(self, u, k):
         """The unknown ``u^(k)``."""
@@ -189,6 +214,7 @@ class State:
         self.substituted = {}
         """Unknowns solved in terms of other unknowns: {symbol: expression}."""
         self.choices = []
+        self.from_dynamics = False
 
     def copy(self):
         other = State.__new__(State)
@@ -205,6 +231,27 @@ class State:
 
     def unknowns_of(self, expression):
         return expression.free_symbols & self.unknowns
+
+    def states_done(self):
+        """Whether every state is determined (its Φ free of unknowns)."""
+        return all(s in self.known or (s in self.substituted
+                                       and not self.unknowns_of(self.substituted[s]))
+                   for s in self.problem.states)
+
+    def use_dynamics(self):
+        """Once the states are determined, the equations left become the rows of the
+        dynamics that hold an input not yet determined, ``f_i(x, u) = d/dt Φ(x_i)`` (the
+        derivative along the trivial system): the inputs are found from them, in the
+        symbols of the states, rather than from the long derivatives of y."""
+        values = self.resolved()
+        m = len(self.problem.inputs)
+        self.equations = []
+        for x, f in zip(self.problem.states, self.problem.dynamics, strict=True):
+            f = f.xreplace(self.substituted)
+            if self.unknowns_of(f):
+                rate = chain_derivative(values[x], m)
+                self.equations.append(self.simplified(self.without_known_angles(f) - rate))
+        self.from_dynamics = True
 
     def done(self):
         wanted = self.problem.states + self.problem.inputs
@@ -226,7 +273,7 @@ class State:
     def simplified(self, expression):
         """:func:`simplified`, after a check of the budget."""
         self.problem.budget.check()
-        return simplified(expression)
+        return simplified(expression, self.problem.circles)
 
     def vanishes(self, expression):
         """Whether ``expression`` is identically zero (sympy, then random points)."""
@@ -259,16 +306,28 @@ class State:
 
     def determine(self, symbol, value):
         """Record a determined unknown; sin, cos and tan of it leave the equations, sums of
-        angles with it expanded (sympy writes cos(atan2(b, a)) = a/sqrt(a² + b²) …)."""
+        angles with it expanded (:meth:`without_known_angles`)."""
         self.known[symbol] = value
         if any(e.has(sp.sin, sp.cos, sp.tan) for e in self.equations):
             self.equations = [self.simplified(self.without_known_angles(e)) for e in self.equations]
 
     def without_known_angles(self, expression):
-        """``expression`` with sin, cos, tan of the determined unknowns written out."""
-        values = {f(s): f(v) for s, v in self.known.items() for f in (sp.sin, sp.cos, sp.tan)}
+        """``expression`` with sin, cos, tan of the determined unknowns as the symbols
+        ``sin(q)``, ``cos(q)`` (:meth:`Problem.circle_symbols`, their values kept in
+        :attr:`known`): an equation stays a polynomial in them instead of growing with
+        the square roots that sympy writes for cos(atan2(b, a))."""
         atoms = {a for a in expression.atoms(sp.sin, sp.cos, sp.tan)
                  if a.args[0].free_symbols & set(self.known)}
+        if not atoms:
+            return expression
+        values = {}
+        for angle in set().union(*(a.args[0].free_symbols for a in atoms)) & set(self.known):
+            sine, cosine = self.problem.circle_symbols(angle)
+            if sine not in self.known:
+                self.known[sine] = sp.expand_trig(sp.sin(self.known[angle]))
+                self.known[cosine] = sp.expand_trig(sp.cos(self.known[angle]))
+            values.update({sp.sin(angle): sine, sp.cos(angle): cosine,
+                           sp.tan(angle): sine / cosine})
         return expression.xreplace({a: sp.expand_trig(a).xreplace(values) for a in atoms})
 
     def check_consistent(self):

@@ -222,6 +222,17 @@ def _step_tan(state):
     return None
 
 
+def _without(state, expression, unknown):
+    """``expression`` written without ``unknown`` when it does not depend on it (its
+    coefficient vanishes at random points), else None."""
+    if not expression.has(unknown):
+        return expression
+    found = _linear(expression, unknown)
+    if found is None or not state.vanishes(found[0]):
+        return None
+    return found[1]
+
+
 def _step_eliminate(state):
     for (i, first), (j, second) in itertools.combinations(enumerate(state.equations), 2):
         common = state.unknowns_of(first) & state.unknowns_of(second)
@@ -238,8 +249,8 @@ def _step_eliminate(state):
             except (sp.PolynomialError, sp.GeneratorsError, sp.CoercionFailed):
                 factor = 1
             b1, b2 = sp.cancel(a1 / factor), sp.cancel(a2 / factor)
-            eliminated = simplified(b2 * first - b1 * second)
-            if eliminated.has(unknown):
+            eliminated = _without(state, simplified(b2 * first - b1 * second), unknown)
+            if eliminated is None:
                 continue
             fewer = len(state.unknowns_of(eliminated))
             if fewer >= min(len(state.unknowns_of(first)), len(state.unknowns_of(second))):
