@@ -93,6 +93,20 @@ class _Jacobians:
                 return False
         return True
 
+    def inputs_independent(self):
+        """Whether ∂f/∂u has rank m at every usable point: then u is a function of x and
+        ẋ, so an input not determined with the states at y^(j) is at y^(j+1)."""
+        jacobian = sp.Matrix(self.problem.dynamics).jacobian(self.problem.inputs)
+        arguments = sorted(jacobian.free_symbols, key=lambda s: s.name)
+        function = sp.lambdify(arguments, jacobian, "numpy")
+        for point in self.points:
+            with np.errstate(all="ignore"):
+                values = np.asarray(function(*(point[a] for a in arguments)), dtype=float)
+            if not np.all(np.isfinite(values)) \
+                    or _rank_and_basis(values.T)[0] < len(self.problem.inputs):
+                return False
+        return True
+
     def rank(self):
         return max((_rank_and_basis(rows)[0] for rows in self.usable()), default=None)
 
@@ -100,7 +114,9 @@ class _Jacobians:
 def orders_before_solving(problem, max_order, budget, name=None):
     """``{symbol: order}`` of Φ for every state and input, found from ranks, or a refusal.
 
-    When the orders of Φ of the inputs sum to n, each at least 1 (an input is not a
+    Once every state is determined at y^(j), an input that is not is at y^(j+1) (when
+    ∂f/∂u has rank m): the last level is not computed. When the orders of Φ of the
+    inputs sum to n, each at least 1 (an input is not a
     function of the state), no input's order exceeds n - m + 1 and no state's n - m
     (ẋ = f(x, u): a state's order is below the top input order). So a state not yet
     determined at y^(n-m) is refused then: it needs an integration, or Φ needs more
@@ -155,6 +171,9 @@ def orders_before_solving(problem, max_order, budget, name=None):
                 found[symbol] = level
         states = [x for x in problem.states if x not in found]
         later = [u for u in problem.inputs if u not in found]
+        if not states and later and jacobians.inputs_independent():
+            found.update({u: level + 1 for u in later})
+            later = []
         if not states and (not later or level > max(found[x] for x in problem.states)):
             check_order_count(name, n, {u: found.get(u, level + 1) for u in problem.inputs},
                               at_least=later)

@@ -18,10 +18,9 @@ from .declaration import symbol_sequence
 
 POINTS = 200
 """Random points of the numeric checks (identically zero, assumptions of a branch)."""
-SIMPLIFY_OPERATIONS = 40
-"""Size (sympy's count_ops) up to which an expression is given to ``sympy.simplify``."""
 CANCEL_OPERATIONS = 400
-"""Size up to which a rational expression is cancelled (``sympy.cancel`` expands)."""
+"""Size (sympy's count_ops) up to which an expression is cancelled (``sympy.cancel``
+expands, so its time grows fast with the size)."""
 _SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 _DOTS = {1: "\u1e8f", 2: "\u00ff"}
@@ -45,8 +44,8 @@ def show(expression):
 def simplified(expression, circles=None):
     """A bounded canonical form: multiple angles written out (sin 2q = 2 sin q cos q, the
     patterns look for sin q and cos q), sin² q written 1 - cos² q, and the rational
-    function's numerator and denominator cancelled up to a size; sympy's ``simplify`` only
-    on small expressions (their time is unbounded on large ones: minutes on a quadrotor).
+    function's numerator and denominator cancelled up to a size. Never ``sympy.simplify``:
+    its time is unbounded (minutes on a quadrotor, seconds even on short expressions).
     Whether an expression vanishes is decided at random points, not by its form.
     ``circles`` ({s: c}) are symbols with s² + c² = 1, s² written 1 - c² too."""
     expression = sp.sympify(expression)
@@ -55,13 +54,10 @@ def simplified(expression, circles=None):
     if expression.has(sp.sin, sp.cos, sp.tan):
         expression = _pythagorean(sp.expand_trig(expression))
     expression = _on_circles(expression, circles or {})
-    size = sp.count_ops(expression)
-    if size <= SIMPLIFY_OPERATIONS:
-        expression = sp.simplify(expression)
-        if expression.has(sp.sin, sp.cos, sp.tan):
-            expression = _pythagorean(sp.expand_trig(expression))
+    if sp.count_ops(expression) > CANCEL_OPERATIONS:
         return expression
-    return sp.cancel(expression) if size <= CANCEL_OPERATIONS else expression
+    expression = sp.cancel(expression)
+    return _pythagorean(sp.expand_trig(expression)) if expression.has(sp.tan) else expression
 
 
 def _on_circles(expression, circles):
@@ -239,18 +235,35 @@ class State:
                    for s in self.problem.states)
 
     def use_dynamics(self):
-        """Once the states are determined, the equations left become the rows of the
-        dynamics that hold an input not yet determined, ``f_i(x, u) = d/dt Φ(x_i)`` (the
-        derivative along the trivial system): the inputs are found from them, in the
-        symbols of the states, rather than from the long derivatives of y."""
+        """Once the states are determined, the equations left become rows of the dynamics
+        that hold an input not yet determined, ``f_i(x, u) = d/dt Φ(x_i)`` (the derivative
+        along the trivial system): the inputs are found from them, in the symbols of the
+        states, rather than from the long derivatives of y. The rows are taken shortest
+        Φ(x_i) first, as long as they add to the rank in the inputs left."""
         values = self.resolved()
         m = len(self.problem.inputs)
-        self.equations = []
-        for x, f in zip(self.problem.states, self.problem.dynamics, strict=True):
-            f = f.xreplace(self.substituted)
-            if self.unknowns_of(f):
-                rate = chain_derivative(values[x], m)
-                self.equations.append(self.simplified(self.without_known_angles(f) - rate))
+        rows = sorted(((sp.count_ops(values[x]), index, x, f.xreplace(self.substituted))
+                       for index, (x, f) in enumerate(zip(self.problem.states,
+                                                          self.problem.dynamics, strict=True))),
+                      key=lambda row: row[:2])
+        left = sorted({u for *_, f in rows for u in self.unknowns_of(f)}, key=lambda s: s.name)
+        chosen, rank = [], 0
+        for _, _, x, f in rows:
+            if rank == len(left):
+                break
+            if not self.unknowns_of(f):
+                continue
+            jacobian = np.array([[evaluate(sp.diff(g, u).xreplace(values), seed=2)
+                                  for u in left] for g in [*(c for _, c in chosen), f]])
+            finite = np.all(np.isfinite(jacobian), axis=(0, 1))
+            if not finite.any():
+                continue
+            grown = np.linalg.matrix_rank(jacobian[:, :, np.flatnonzero(finite)[0]])
+            if grown > rank:
+                chosen.append((x, f))
+                rank = grown
+        self.equations = [self.simplified(self.without_known_angles(f) - chain_derivative(
+            self.simplified(values[x]), m)) for x, f in chosen]
         self.from_dynamics = True
 
     def done(self):
