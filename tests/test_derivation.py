@@ -141,9 +141,12 @@ def pvtol_reverse(values):
 def test_pvtol_positive_thrust_decides_the_branch():
     """The physical branch, the net specific thrust F₂/m - J θ̇²/(m r) along the body's up
     axis positive (θ = 0, F₂ = m g when hovering), is python-control's reverse map; declaring
-    F₂ positive picks it (the other branch flies upside down)."""
+    F₂ positive picks it (the other branch flies upside down). The orders sum to 7 for 6
+    states, which FlatModel refuses first; ``order_count=False`` derives Φ anyway."""
     declaration, parameters = pvtol(sp.Symbol("F_2", positive=True))
-    phi = derive_parametrisation(*declaration)
+    with pytest.raises(ParameterError, match="F_1: 4, F_2: 3, which sum to 7"):
+        derive_parametrisation(*declaration)
+    phi = derive_parametrisation(*declaration, order_count=False)
     values = flat_states(300, seed=4)
     compare(phi, pvtol_reverse(values), values, parameters, (theta,))
     assert {s.name: o for s, o in orders(phi).items()} == \

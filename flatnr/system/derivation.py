@@ -84,7 +84,7 @@ def _contradiction(parametrisation):
 
 
 def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=(), *,
-                             name=None, derivation_seconds=None):
+                             name=None, derivation_seconds=None, order_count=True):
     """Every flat parametrisation Φ the solver finds, one per sign choice (§II-B).
 
     Parameters
@@ -104,6 +104,9 @@ def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=(
         ``FLATNR_DERIVATION_SECONDS``, else 60 s
         (:mod:`flatnr.system.derivation_progress`). On a terminal, a line on standard
         error shows the level reached and the unknowns left.
+    order_count : bool, optional
+        Whether to refuse, before solving, inputs whose orders of Φ do not sum to n (what
+        :class:`flatnr.system.model.FlatModel` needs, §III-C); False derives Φ anyway.
 
     Returns
     -------
@@ -126,7 +129,7 @@ def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=(
     problem = Problem(states, inputs, dynamics, flat_output, parameters,
                       Budget(derivation_seconds, name))
     try:
-        expected = orders_before_solving(problem, MAX_ORDER, problem.budget, name)
+        expected = orders_before_solving(problem, MAX_ORDER, problem.budget, name, order_count)
         limit = max(expected.values()) if expected else MAX_ORDER
         branches, refused = [], []
         for state in _solve(State(problem), limit):
@@ -148,7 +151,7 @@ def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=(
 
 
 def derive_parametrisation(states, inputs, dynamics, flat_output, parameters=(), *, name=None,
-                           derivation_seconds=None):
+                           derivation_seconds=None, order_count=True):
     """The flat parametrisation Φ, derived from the dynamics and the flat output (§II-B).
 
     Parameters are those of :func:`parametrisation_branches`.
@@ -168,7 +171,8 @@ def derive_parametrisation(states, inputs, dynamics, flat_output, parameters=(),
         as ``parametrisation=``).
     """
     branches = parametrisation_branches(states, inputs, dynamics, flat_output, parameters,
-                                        name=name, derivation_seconds=derivation_seconds)
+                                        name=name, derivation_seconds=derivation_seconds,
+                                        order_count=order_count)
     if len(branches) == 1:
         return branches[0][1]
     names = [name for name, _ in branches]

@@ -111,7 +111,7 @@ class _Jacobians:
         return max((_rank_and_basis(rows)[0] for rows in self.usable()), default=None)
 
 
-def orders_before_solving(problem, max_order, budget, name=None):
+def orders_before_solving(problem, max_order, budget, name=None, count=True):
     """``{symbol: order}`` of Φ for every state and input, found from ranks, or a refusal.
 
     Once every state is determined at y^(j), an input that is not is at y^(j+1) (when
@@ -133,6 +133,8 @@ def orders_before_solving(problem, max_order, budget, name=None):
         Checked at every level.
     name : str, optional
         The model's name, for the order count's message.
+    count : bool, optional
+        Whether to refuse inputs whose orders do not sum to n.
 
     Returns
     -------
@@ -175,8 +177,9 @@ def orders_before_solving(problem, max_order, budget, name=None):
             found.update({u: level + 1 for u in later})
             later = []
         if not states and (not later or level > max(found[x] for x in problem.states)):
-            check_order_count(name, n, {u: found.get(u, level + 1) for u in problem.inputs},
-                              at_least=later)
+            if count:
+                check_order_count(name, n, {u: found.get(u, level + 1)
+                                            for u in problem.inputs}, at_least=later)
             return found
         cheap = time.monotonic() - start + 4 * spent < _EXTRA_SECONDS
         if states and level >= max(n - m, 0) and (level >= max_order or not cheap):
