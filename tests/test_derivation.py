@@ -151,3 +151,146 @@ def test_pvtol_positive_thrust_decides_the_branch():
     compare(phi, pvtol_reverse(values), values, parameters, (theta,))
     assert {s.name: o for s, o in orders(phi).items()} == \
         {"x": 2, "y": 2, "theta": 2, "v_x": 3, "v_y": 3, "omega": 3, "F_1": 4, "F_2": 3}
+
+
+def hovercraft():
+    """A hovercraft with linear drag: thrust u₁ > 0 through the centre of mass along the
+    heading θ, torque u₂, drag c on the velocity and b on the turn rate."""
+    v_x, v_y, u_2 = sp.symbols("v_x v_y u_2", real=True)
+    u_1 = sp.Symbol("u_1", positive=True)
+    c, b, m, J = sp.symbols("c b m J", positive=True)
+    return ((x, y, theta, v_x, v_y, omega), (u_1, u_2),
+            (v_x, v_y, omega, (u_1 * sp.cos(theta) - c * v_x) / m,
+             (u_1 * sp.sin(theta) - c * v_y) / m, (u_2 - b * omega) / J),
+            (x, y), (c, b, m, J))
+
+
+def hovercraft_by_hand(values, c, b, m, J):
+    """Φ by hand: a = m ÿ + c ẏ is the thrust vector u₁ (cos θ, sin θ); ω = θ̇ from a and
+    ȧ, and u₂ = J ω̇ + b ω with ω̇ from ä (each derivative written out here)."""
+    y1, y2 = (np.array([values[flat_output_derivative(i, j)] for j in range(5)])
+              for i in (1, 2))
+    (a1, a2), (da1, da2), (dda1, dda2) = ([m * y[k + 2] + c * y[k + 1] for y in (y1, y2)]
+                                          for k in range(3))
+    norm2 = a1**2 + a2**2
+    turn = (a1 * da2 - a2 * da1) / norm2
+    turn_rate = ((a1 * dda2 - a2 * dda1) * norm2 - (a1 * da2 - a2 * da1)
+                 * 2 * (a1 * da1 + a2 * da2)) / norm2**2
+    return {"x": y1[0], "y": y2[0], "theta": np.arctan2(a2, a1), "v_x": y1[1], "v_y": y2[1],
+            "omega": turn, "u_1": np.sqrt(norm2), "u_2": J * turn_rate + b * turn}
+
+
+def test_hovercraft_with_drag_derives_its_hand_phi():
+    declaration = hovercraft()
+    phi = derive_parametrisation(*declaration, derivation_seconds=30)
+    parameters = dict(zip(declaration[4], (0.7, 0.3, 2.0, 0.5), strict=True))
+    values = flat_states(300, seed=6)
+    compare(phi, hovercraft_by_hand(values, *parameters.values()), values, parameters,
+            (theta,))
+    assert {s.name: o for s, o in orders(phi).items()} == \
+        {"x": 0, "y": 0, "theta": 2, "v_x": 1, "v_y": 1, "omega": 3, "u_1": 2, "u_2": 4}
+
+
+def test_front_axle_of_a_car_needs_an_integration():
+    """ẏ of the front axle gives the front wheel's heading θ + δ and speed, but θ then
+    obeys θ̇ = (v/(l cos δ)) sin δ: an integration, not a flat output. Refused in seconds
+    (a budget of 10 s would name the budget instead)."""
+    wheelbase = sp.Symbol("l", positive=True)
+    declaration, _ = kincar(sp.Symbol("v", positive=True))
+    front = (x + wheelbase * sp.cos(theta), y + wheelbase * sp.sin(theta))
+    with pytest.raises(ParameterError, match=r"do not determine x, y, theta .*need an "
+                                             r"integration of the dynamics") as caught:
+        derive_parametrisation(*declaration[:3], front, declaration[4], derivation_seconds=10)
+    assert caught.value.parameter == "flat_output"
+
+
+def test_position_and_heading_of_a_car_need_an_integration():
+    declaration, _ = kincar(sp.Symbol("v", positive=True))
+    with pytest.raises(ParameterError, match=r"\(x, theta\) and its derivatives up to order "
+                                             r"\d do not determine y .*it needs an integration"):
+        derive_parametrisation(*declaration[:3], (x, theta), declaration[4],
+                               derivation_seconds=10)
+
+
+def test_dependent_derivatives_are_not_a_flat_output():
+    declaration, _ = kincar(sp.Symbol("v", positive=True))
+    with pytest.raises(ParameterError, match="are not independent") as caught:
+        derive_parametrisation(*declaration[:3], (x, 2 * x), declaration[4])
+    assert caught.value.parameter == "flat_output"
+
+
+def test_wheel_speeds_get_the_order_count_before_any_branch():
+    """A differential drive with wheel speeds: v = R (ω_L + ω_R)/2 has no sign of its own
+    (no symbol to declare), but the orders of Φ of (ω_L, ω_R) are 2 and 2 whatever the
+    branch: 4 for n = 3 is refused first."""
+    left, right = sp.symbols("omega_L omega_R", real=True)
+    R, L = sp.symbols("R L", positive=True)
+    speed = R * (left + right) / 2
+    with pytest.raises(ParameterError, match=r"omega_L: 2, omega_R: 2, which sum to 4, but "
+                                             r"there are n = 3 states") as caught:
+        derive_parametrisation((x, y, theta), (left, right),
+                               (speed * sp.cos(theta), speed * sp.sin(theta),
+                                R * (right - left) / L), (x, y), (R, L), derivation_seconds=10)
+    assert caught.value.parameter == "inputs"
+
+
+def test_a_spent_budget_says_where_it_stopped(monkeypatch):
+    declaration, _ = kincar(sp.Symbol("v", positive=True))
+    with pytest.raises(ParameterError, match=r"not derived within 1e-09 s: stopped at y\^\(0\) "
+                                             r"with .* not determined; give Φ by hand") as caught:
+        derive_parametrisation(*declaration, derivation_seconds=1e-9)
+    assert caught.value.parameter == "parametrisation"
+    monkeypatch.setenv("FLATNR_DERIVATION_SECONDS", "1e-9")
+    with pytest.raises(ParameterError, match="FLATNR_DERIVATION_SECONDS"):
+        derive_parametrisation(*declaration)
+    monkeypatch.setenv("FLATNR_DERIVATION_SECONDS", "soon")
+    with pytest.raises(ParameterError, match="give a number of seconds") as caught:
+        derive_parametrisation(*declaration)
+    assert caught.value.parameter == "FLATNR_DERIVATION_SECONDS"
+    for bad in (0, -1.0, float("nan"), "60", True):
+        with pytest.raises(ParameterError, match="positive number of seconds") as caught:
+            derive_parametrisation(*declaration, derivation_seconds=bad)
+        assert caught.value.parameter == "derivation_seconds"
+
+
+def test_a_model_passes_its_budget_to_the_derivation():
+    import flatnr
+
+    l_budget = sp.Symbol("l_budget", positive=True)
+    declaration, _ = kincar(sp.Symbol("v", positive=True))
+    dynamics = [e.subs(sp.Symbol("l", positive=True), l_budget) for e in declaration[2]]
+    with pytest.raises(ParameterError, match="Φ of the budget car not derived within 1e-09 s"):
+        flatnr.FlatModel("budget car", states=declaration[0], inputs=declaration[1],
+                         dynamics=dynamics, flat_output=(x, y),
+                         parameters={l_budget: (2.0, "m")}, derivation_seconds=1e-9)
+
+
+def test_progress_goes_to_a_terminal_only(capsys):
+    import io
+
+    from flatnr.system.derivation_progress import Budget
+
+    stream = io.StringIO()
+    budget = Budget(10, "car", stream=stream)
+    budget.report(2, [theta, delta])
+    budget.close()
+    assert "deriving Φ of the car: level 2, 2 unknowns left (theta, delta)" in \
+        stream.getvalue()
+    assert stream.getvalue().endswith("\r")
+    declaration, _ = kincar(sp.Symbol("v", positive=True))
+    derive_parametrisation(*declaration)
+    assert capsys.readouterr().err == ""          # standard error is not a terminal here
+
+
+def test_simplify_is_never_called(monkeypatch):
+    import importlib
+
+    simplify_module = importlib.import_module("sympy.simplify.simplify")
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("sympy.simplify called")
+
+    monkeypatch.setattr(sp, "simplify", refuse)
+    monkeypatch.setattr(simplify_module, "simplify", refuse)
+    declaration, _ = kincar(sp.Symbol("v", positive=True))
+    derive_parametrisation(*declaration)

@@ -78,7 +78,25 @@ def test_derived_phi_is_the_hitch_geometry():
     assert_allclose(derived, geometric, rtol=1e-9, atol=1e-9)
 
 
+def _tractor_parametrisation():
+    """Φ of the (v, ω) declaration, by hand: the trailer moves along θ₁ at v₁ = ‖ẏ‖ and
+    turns at θ̇₁; tan(θ - θ₁) = d θ̇₁ / v₁ and v = sqrt(v₁² + d² θ̇₁²)."""
+    from flatnr.symbols import chain_derivative, flat_output_derivatives
+
+    (y1, y2), (d1, d2), (dd1, dd2) = flat_output_derivatives(2, 2)
+    d = trailer.d
+    speed = sp.sqrt(d1**2 + d2**2)
+    turn = (d1 * dd2 - d2 * dd1) / speed**2
+    heading = sp.atan2(d2, d1) + sp.atan(d * turn / speed)
+    return {trailer.x: y1 + d * d1 / speed, trailer.y: y2 + d * d2 / speed,
+            trailer.theta: heading, trailer.theta_1: sp.atan2(d2, d1),
+            trailer.v: sp.sqrt(speed**2 + (d * turn) ** 2),
+            trailer.omega: chain_derivative(heading, 2)}
+
+
 def test_tractor_inputs_fit_no_extension():
+    """The derivation refuses (v, ω) by the order count before solving, with the message
+    the chain gives for the hand Φ of the same declaration."""
     with pytest.raises(ParameterError, match=r"v: 2, omega: 3, which sum to 5, but there are "
                                              r"n = 4 states") as caught:
         trailer.with_tractor_inputs()
@@ -87,6 +105,13 @@ def test_tractor_inputs_fit_no_extension():
     # components and w = (ỹ, ν) has 2 (k + 2), one more, for every k >= 1
     assert all(2 * (k + 2) - (4 + k + (k - 1)) == 1 for k in range(1, 6))
     assert "then has 1 component fewer than w" in str(caught.value)
+    with pytest.raises(ParameterError) as by_hand:
+        flatnr.FlatModel("unicycle with trailer (v, omega)", states=trailer.model.states,
+                         inputs=[trailer.v, trailer.omega], dynamics=trailer.dynamics(trailer.v),
+                         flat_output=trailer.FLAT_OUTPUT,
+                         parametrisation=_tractor_parametrisation(),
+                         parameters=trailer.PARAMETERS)
+    assert str(by_hand.value) == str(caught.value)
 
 
 def test_trailer_speed_is_extended_twice_and_splits():

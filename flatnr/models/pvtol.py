@@ -20,7 +20,6 @@ import numpy as np
 import sympy as sp
 
 from ..conditions.plants import Plant
-from ..symbols import chain_derivative, flat_output_derivatives
 from ..system.model import FlatModel
 
 x, y, theta, xdot, ydot, thetadot, F_1, F_2 = sp.symbols(
@@ -46,31 +45,10 @@ def dynamics(thrust, damping=0):
 FLAT_OUTPUT = [x - EPSILON * sp.sin(theta), y + EPSILON * sp.cos(theta)]
 """The centre of oscillation [m]."""
 
-(Y1, Y2), (D1, D2), (DD1, DD2), (DDD1, DDD2) = flat_output_derivatives(2, 3)
-
-
-def _parametrisation(thrust_input):
-    """Φ by hand, with the thrust input's row for ``thrust_input`` (f or F₂).
-
-    flatnr's derivation finds the same Φ for (F₁, f) but takes about 90 s of CPU on an empty
-    cache, and for (F₁, F₂) it stops at the two branches of θ before the count of
-    :func:`with_python_control_inputs`; so Φ is given.
-    """
-    thrust = sp.sqrt(DD1**2 + (DD2 + g) ** 2)
-    sine, cosine = -DD1 / thrust, (DD2 + g) / thrust
-    rate = (DD1 * DDD2 - (DD2 + g) * DDD1) / thrust**2
-    rows = {f: thrust, F_2: m * (thrust + EPSILON * rate**2)}
-    return {x: Y1 + EPSILON * sine, y: Y2 - EPSILON * cosine, theta: sp.atan2(-DD1, DD2 + g),
-            xdot: D1 + EPSILON * rate * cosine, ydot: D2 + EPSILON * rate * sine,
-            thetadot: rate, F_1: J / r * chain_derivative(rate, 2),
-            thrust_input: rows[thrust_input]}
-
-
 model = FlatModel("planar quadrotor", states=[x, y, theta, xdot, ydot, thetadot],
                   inputs=[F_1, f], dynamics=dynamics(m * (f + EPSILON * thetadot**2)),
-                  flat_output=FLAT_OUTPUT, parametrisation=_parametrisation(f),
-                  parameters=PARAMETERS)
-"""Inputs F₁ [N] and f = F₂/m - ε θ̇² [m/s²]."""
+                  flat_output=FLAT_OUTPUT, parameters=PARAMETERS)
+"""Inputs F₁ [N] and f = F₂/m - ε θ̇² [m/s²]; flatnr derives Φ."""
 
 
 def with_python_control_inputs():
@@ -80,11 +58,11 @@ def with_python_control_inputs():
     ------
     ParameterError
         Always, naming ``inputs``: the orders of Φ of (F₁, F₂) are 4 and 3, which sum to
-        7, but there are 6 states (Assumption 4 of §III-C).
+        7, but there are 6 states (Assumption 4 of §III-C); the derivation finds them
+        before solving for Φ.
     """
     return FlatModel("planar quadrotor (F_1, F_2)", states=model.states, inputs=[F_1, F_2],
-                     dynamics=dynamics(F_2), flat_output=FLAT_OUTPUT,
-                     parametrisation=_parametrisation(F_2), parameters=PARAMETERS)
+                     dynamics=dynamics(F_2), flat_output=FLAT_OUTPUT, parameters=PARAMETERS)
 
 
 def damped_plant(x0, *, damping=DAMPING):

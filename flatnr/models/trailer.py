@@ -15,7 +15,6 @@ the orders are 1 and 3: v₁ is extended twice, k = 1 (:data:`model`).
 
 import sympy as sp
 
-from ..symbols import chain_derivative, flat_output_derivatives
 from ..system.model import FlatModel
 
 x, y, theta, theta_1, omega = sp.symbols("x y theta theta_1 omega", real=True)
@@ -31,18 +30,6 @@ def dynamics(speed):
     """``f(x, u)`` with the tractor's speed v [m/s] given as an expression."""
     return [speed * sp.cos(theta), speed * sp.sin(theta), omega,
             speed / d * sp.sin(theta - theta_1)]
-
-
-def _tractor_parametrisation():
-    """Φ of the (v, ω) declaration, by hand: the trailer moves along θ₁ at v₁ = ‖ẏ‖ and
-    turns at θ̇₁; tan(θ - θ₁) = d θ̇₁ / v₁ and v = sqrt(v₁² + d² θ̇₁²)."""
-    (y1, y2), (d1, d2), (dd1, dd2) = flat_output_derivatives(2, 2)
-    speed = sp.sqrt(d1**2 + d2**2)
-    turn = (d1 * dd2 - d2 * dd1) / speed**2
-    heading = sp.atan2(d2, d1) + sp.atan(d * turn / speed)
-    return {x: y1 + d * d1 / speed, y: y2 + d * d2 / speed, theta: heading,
-            theta_1: sp.atan2(d2, d1), v: sp.sqrt(speed**2 + (d * turn) ** 2),
-            omega: chain_derivative(heading, 2)}
 
 
 def trailer_speed_dynamics():
@@ -70,10 +57,9 @@ def with_tractor_inputs():
     ------
     ParameterError
         Always, naming ``inputs``: the orders of Φ of (v, ω) are 2 and 3, which sum to 5,
-        but there are 4 states (Assumption 4 of §III-C).
-
-    Φ is given here: flatnr's derivation does not finish within minutes for these inputs.
+        but there are 4 states (Assumption 4 of §III-C); the derivation finds them before
+        solving for Φ.
     """
     return FlatModel("unicycle with trailer (v, omega)", states=model.states,
                      inputs=[v, omega], dynamics=dynamics(v), flat_output=FLAT_OUTPUT,
-                     parametrisation=_tractor_parametrisation(), parameters=PARAMETERS)
+                     parameters=PARAMETERS)

@@ -98,6 +98,13 @@ class FlatModel:
     parameters : dict, optional
         ``{symbol: (value, unit)}`` for every other symbol of the declaration; a
         value must satisfy the symbol's sympy assumptions (``positive=True`` …).
+    derivation_seconds : float, optional
+        The time budget [s] of Φ's derivation when ``parametrisation`` is omitted; by
+        default the environment variable ``FLATNR_DERIVATION_SECONDS``, else 60 s. On a
+        terminal a line on standard error shows its progress; when the budget is spent,
+        the error says where it stopped (give Φ by hand then). A declaration whose flat
+        output is not flat, or whose orders of Φ of the inputs do not sum to n, is
+        refused before any equation is solved.
 
     Raises
     ------
@@ -119,7 +126,7 @@ class FlatModel:
     """
 
     def __init__(self, name, *, states, inputs, dynamics, flat_output, parametrisation=None,
-                 parameters=None):
+                 parameters=None, derivation_seconds=None):
         if not isinstance(name, str) or not name.strip():
             raise ParameterError("name", f"give the model a non-empty name, got {name!r}")
         self.name = name
@@ -129,7 +136,7 @@ class FlatModel:
         self.flat_output = _matrix("flat_output", flat_output, "input")
         self.parameters = self._checked_parameters(parameters)
         self._check_symbols()
-        self.parametrisation = self._checked_parametrisation(parametrisation)
+        self.parametrisation = self._checked_parametrisation(parametrisation, derivation_seconds)
         self._check_parametrisation_symbols()
         self._check_chain()
         self._check_flatness()
@@ -154,9 +161,9 @@ class FlatModel:
             checked[symbol] = (_parameter_value(symbol, entry[0]), entry[1])
         return checked
 
-    def _checked_parametrisation(self, parametrisation):
+    def _checked_parametrisation(self, parametrisation, derivation_seconds):
         if parametrisation is None:
-            return self._derived_parametrisation()
+            return self._derived_parametrisation(derivation_seconds)
         if not isinstance(parametrisation, dict):
             raise ParameterError("parametrisation", f"give a dict {{symbol: expression}}, got "
                                                     f"{parametrisation!r}")
@@ -166,7 +173,7 @@ class FlatModel:
                                                     f"missing {missing}")
         return {symbol: sp.sympify(value) for symbol, value in parametrisation.items()}
 
-    def _derived_parametrisation(self):
+    def _derived_parametrisation(self, derivation_seconds):
         """Φ derived from the dynamics and the flat output (:mod:`flatnr.derivation`), kept
         in the cache between processes under the declaration without Φ."""
         import pickle
@@ -178,8 +185,8 @@ class FlatModel:
         digest = hashlib.sha256((text + cache.source_version()).encode()).hexdigest()
         key = f"parametrisation:{digest}"
         _, data = cache.memoize(key, lambda: pickle.dumps(derive_parametrisation(
-            self.states, self.inputs, self.dynamics, self.flat_output, tuple(self.parameters))),
-            "pickle")
+            self.states, self.inputs, self.dynamics, self.flat_output, tuple(self.parameters),
+            name=self.name, derivation_seconds=derivation_seconds)), "pickle")
         return pickle.loads(data)  # noqa: S301 (a verified entry of ours)
 
     def _check_symbols(self):
