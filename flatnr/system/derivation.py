@@ -68,6 +68,13 @@ def _solve(state, limit):
     return [state]
 
 
+def _shortest(expression):
+    """The shortest (sympy's count_ops) of ``expression``, its expansion and its common
+    factors taken out: cheap forms, which the chain's derivatives of Φ grow from."""
+    return min((expression, sp.expand(expression), sp.factor_terms(expression)),
+               key=sp.count_ops)
+
+
 def _contradiction(parametrisation):
     """The sympy sign assumption of a state or input that Φ breaks at random flat states
     (where it is finite), as ``"v is declared positive"``; None when Φ keeps them all."""
@@ -134,7 +141,7 @@ def parametrisation_branches(states, inputs, dynamics, flat_output, parameters=(
         branches, refused = [], []
         for state in _solve(State(problem), limit):
             values = state.resolved()
-            phi = {s: simplified(values[s]) for s in problem.states + problem.inputs}
+            phi = {s: _shortest(simplified(values[s])) for s in problem.states + problem.inputs}
             choice = ", ".join(text for _, _, text in state.choices)
             reason = _contradiction(phi)
             if reason is None:
