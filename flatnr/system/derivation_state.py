@@ -7,18 +7,20 @@ symbol (so its sympy assumptions still count), and equations are compared with z
 random points rather than simplified to it.
 """
 
-import itertools
 import re
 
 import numpy as np
 import sympy as sp
 
 from ..errors import ParameterError
-from ..symbols import flat_output_derivative
+from ..symbols import chain_derivative, flat_output_derivative
 from .declaration import symbol_sequence
 
 POINTS = 200
 """Random points of the numeric checks (identically zero, assumptions of a branch)."""
+CANCEL_OPERATIONS = 400
+"""Size (sympy's count_ops) up to which an expression is cancelled (``sympy.cancel``
+expands, so its time grows fast with the size)."""
 _SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 _SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
 _DOTS = {1: "\u1e8f", 2: "\u00ff"}
@@ -39,17 +41,50 @@ def show(expression):
     return _NAME.sub(_show_name, sp.sstr(expression))
 
 
-def simplified(expression):
-    """sympy's simplification, multiple angles written out again (sin 2q = 2 sin q cos q):
-    the patterns below look for sin q and cos q."""
+def simplified(expression, circles=None):
+    """A bounded canonical form: multiple angles written out (sin 2q = 2 sin q cos q, the
+    patterns look for sin q and cos q), sin² q written 1 - cos² q, and the rational
+    function's numerator and denominator cancelled up to a size. Never ``sympy.simplify``:
+    its time is unbounded (minutes on a quadrotor, seconds even on short expressions).
+    Whether an expression vanishes is decided at random points, not by its form.
+    ``circles`` ({s: c}) are symbols with s² + c² = 1, s² written 1 - c² too."""
     expression = sp.sympify(expression)
     if expression.is_number or expression.is_Symbol:
         return expression
-    expression = sp.simplify(expression)
-    return sp.expand_trig(expression) if expression.has(sp.sin, sp.cos, sp.tan) else expression
+    if expression.has(sp.sin, sp.cos, sp.tan):
+        expression = _pythagorean(sp.expand_trig(expression))
+    expression = _on_circles(expression, circles or {})
+    if sp.count_ops(expression) > CANCEL_OPERATIONS:
+        return expression
+    expression = sp.cancel(expression)
+    return _pythagorean(sp.expand_trig(expression)) if expression.has(sp.tan) else expression
 
 
-def _random_values(symbols, rng):
+def _on_circles(expression, circles):
+    """``expression`` with every even power of a symbol s of ``circles`` ({s: c}, s² + c² = 1)
+    written through c."""
+    even = {p for p in expression.atoms(sp.Pow)
+            if p.base in circles and p.exp.is_Integer and p.exp >= 2}
+    if not even:
+        return expression
+    return expression.xreplace({p: sp.expand((1 - circles[p.base] ** 2) ** (p.exp // 2))
+                                * p.base ** (p.exp % 2) for p in even})
+
+
+def _pythagorean(expression):
+    """``expression`` with every even power of sin q written through cos² q = 1 - sin² q."""
+    def rewrite(power):
+        return sp.expand((1 - sp.cos(power.base.args[0]) ** 2) ** (power.exp // 2)) \
+            * power.base ** (power.exp % 2)
+
+    even = {p for p in expression.atoms(sp.Pow)
+            if isinstance(p.base, sp.sin) and p.exp.is_Integer and p.exp >= 2}
+    if not even:
+        return expression
+    return expression.xreplace({p: rewrite(p) for p in even})
+
+
+def random_values(symbols, rng):
     values = []
     for symbol in symbols:
         if symbol.is_positive or symbol.is_nonnegative:
@@ -66,7 +101,7 @@ def evaluate(expression, seed=0):
     symbols = sorted(expression.free_symbols, key=lambda s: s.name)
     function = sp.lambdify(symbols, expression, "numpy")
     with np.errstate(all="ignore"):
-        value = np.asarray(function(*_random_values(symbols, np.random.default_rng(seed))))
+        value = np.asarray(function(*random_values(symbols, np.random.default_rng(seed))))
     value = np.broadcast_to(value, (POINTS,))
     if np.iscomplexobj(value):
         value = np.where(np.abs(value.imag) > 1e-12, np.nan, value.real)
@@ -74,9 +109,12 @@ def evaluate(expression, seed=0):
 
 
 class Problem:
-    """The declaration: states, inputs, dynamics, flat output, parameters, checked."""
+    """The declaration: states, inputs, dynamics, flat output, parameters, checked; the
+    derivation's budget."""
 
-    def __init__(self, states, inputs, dynamics, flat_output, parameters):
+    def __init__(self, states, inputs, dynamics, flat_output, parameters, budget):
+        self.budget = budget
+        """The :class:`~flatnr.system.derivation_progress.Budget`, checked by the steps."""
         self.states = symbol_sequence("states", states)
         self.inputs = symbol_sequence("inputs", inputs)
         self.parameters = symbol_sequence("parameters", parameters)
@@ -106,6 +144,15 @@ class Problem:
                 raise ParameterError(part, f"the symbols {sorted(s.name for s in extra)} are "
                                            f"not declared; add them to parameters=")
         self.derivatives = {(u, 0): u for u in self.inputs}
+        self._outputs, self._gradients = [list(self.flat_output)], []
+        self.circles = {}
+        """{sin(q): cos(q)} of the symbols :meth:`circle_symbols` made."""
+
+    def circle_symbols(self, angle):
+        """The symbols ``sin(q)``, ``cos(q)`` standing for sin and cos of a determined q."""
+        sine = sp.Symbol(f"sin({angle.name})", real=True)
+        self.circles[sine] = sp.Symbol(f"cos({angle.name})", real=True)
+        return sine, self.circles[sine]
 
     def input_derivative(self, u, k):
         """The unknown ``u^(k)``."""
@@ -113,15 +160,31 @@ class Problem:
             self.derivatives[(u, k)] = sp.Symbol(f"{u.name}^({k})", real=True)
         return self.derivatives[(u, k)]
 
-    def differentiate(self, expression, order):
-        """d/dt of ``expression`` (in x, u, …, u^(order-1)) along the dynamics."""
-        result = sum(sp.diff(expression, x) * f
-                     for x, f in zip(self.states, self.dynamics, strict=True))
-        for u, k in itertools.product(self.inputs, range(order)):
-            symbol = self.input_derivative(u, k)
-            if expression.has(symbol):
-                result += sp.diff(expression, symbol) * self.input_derivative(u, k + 1)
-        return sp.expand_mul(result)
+    def columns(self, level):
+        """What ``y^(level)`` depends on: ``x, u, …, u^(level-1)``."""
+        return list(self.states) + [self.input_derivative(u, k)
+                                    for k in range(level) for u in self.inputs]
+
+    def gradients(self, level):
+        """``[{symbol: ∂y_i^(level)/∂symbol}]`` over :meth:`columns` (nonzero ones), kept."""
+        while len(self._gradients) <= level:
+            order = len(self._gradients)
+            self._gradients.append([
+                {c: sp.diff(e, c) for c in self.columns(order) if e.has(c)}
+                for e in self.output_derivatives(order)])
+        return self._gradients[level]
+
+    def output_derivatives(self, level):
+        """``y^(level)`` along the dynamics, in x, u, …, u^(level-1), kept once computed."""
+        while len(self._outputs) <= level:
+            order = len(self._outputs)
+            rates = dict(zip(self.states, self.dynamics, strict=True))
+            rates.update({self.input_derivative(u, k): self.input_derivative(u, k + 1)
+                          for k in range(order) for u in self.inputs})
+            self._outputs.append([
+                sp.expand_mul(sp.Add(*(g * rates[c] for c, g in gradient.items())))
+                for gradient in self.gradients(order - 1)])
+        return self._outputs[level]
 
 
 def expression_sequence(name, values):
@@ -147,6 +210,7 @@ class State:
         self.substituted = {}
         """Unknowns solved in terms of other unknowns: {symbol: expression}."""
         self.choices = []
+        self.from_dynamics = False
 
     def copy(self):
         other = State.__new__(State)
@@ -163,6 +227,44 @@ class State:
 
     def unknowns_of(self, expression):
         return expression.free_symbols & self.unknowns
+
+    def states_done(self):
+        """Whether every state is determined (its Φ free of unknowns)."""
+        return all(s in self.known or (s in self.substituted
+                                       and not self.unknowns_of(self.substituted[s]))
+                   for s in self.problem.states)
+
+    def use_dynamics(self):
+        """Once the states are determined, the equations left become rows of the dynamics
+        that hold an input not yet determined, ``f_i(x, u) = d/dt Φ(x_i)`` (the derivative
+        along the trivial system): the inputs are found from them, in the symbols of the
+        states, rather than from the long derivatives of y. The rows are taken shortest
+        Φ(x_i) first, as long as they add to the rank in the inputs left."""
+        values = self.resolved()
+        m = len(self.problem.inputs)
+        rows = sorted(((sp.count_ops(values[x]), index, x, f.xreplace(self.substituted))
+                       for index, (x, f) in enumerate(zip(self.problem.states,
+                                                          self.problem.dynamics, strict=True))),
+                      key=lambda row: row[:2])
+        left = sorted({u for *_, f in rows for u in self.unknowns_of(f)}, key=lambda s: s.name)
+        chosen, rank = [], 0
+        for _, _, x, f in rows:
+            if rank == len(left):
+                break
+            if not self.unknowns_of(f):
+                continue
+            jacobian = np.array([[evaluate(sp.diff(g, u).xreplace(values), seed=2)
+                                  for u in left] for g in [*(c for _, c in chosen), f]])
+            finite = np.all(np.isfinite(jacobian), axis=(0, 1))
+            if not finite.any():
+                continue
+            grown = np.linalg.matrix_rank(jacobian[:, :, np.flatnonzero(finite)[0]])
+            if grown > rank:
+                chosen.append((x, f))
+                rank = grown
+        self.equations = [self.simplified(self.without_known_angles(f) - chain_derivative(
+            self.simplified(values[x]), m)) for x, f in chosen]
+        self.from_dynamics = True
 
     def done(self):
         wanted = self.problem.states + self.problem.inputs
@@ -181,6 +283,11 @@ class State:
             values = changed
         return values
 
+    def simplified(self, expression):
+        """:func:`simplified`, after a check of the budget."""
+        self.problem.budget.check()
+        return simplified(expression, self.problem.circles)
+
     def vanishes(self, expression):
         """Whether ``expression`` is identically zero (sympy, then random points)."""
         expression = sp.sympify(expression)
@@ -192,37 +299,48 @@ class State:
 
     def next_level(self):
         self.level += 1
-        if self.level > 0:
-            self.lhs = [self.problem.differentiate(e, self.level) for e in self.lhs]
+        self.lhs = self.problem.output_derivatives(self.level)
         for i, expression in enumerate(self.lhs, start=1):
-            equation = simplified(self.without_known_angles(expression.xreplace(
+            equation = self.simplified(self.without_known_angles(expression.xreplace(
                 self.substituted)) - flat_output_derivative(i, self.level))
             self.equations.append(equation)
 
     def solve(self, symbol, value):
         """Record ``symbol = value`` and substitute it into what is left."""
-        value = simplified(value)
+        value = self.simplified(value)
         if self.unknowns_of(value):
             self.substituted = {s: e.xreplace({symbol: value})
                                 for s, e in self.substituted.items()}
             self.substituted[symbol] = value
-            self.equations = [simplified(e.xreplace({symbol: value})) for e in self.equations]
+            self.equations = [self.simplified(e.xreplace({symbol: value})) for e in self.equations]
         else:
             self.determine(symbol, value)
         self.equations = [e for e in self.equations if not self.vanishes(e)]
 
     def determine(self, symbol, value):
         """Record a determined unknown; sin, cos and tan of it leave the equations, sums of
-        angles with it expanded (sympy writes cos(atan2(b, a)) = a/sqrt(a² + b²) …)."""
+        angles with it expanded (:meth:`without_known_angles`)."""
         self.known[symbol] = value
         if any(e.has(sp.sin, sp.cos, sp.tan) for e in self.equations):
-            self.equations = [simplified(self.without_known_angles(e)) for e in self.equations]
+            self.equations = [self.simplified(self.without_known_angles(e)) for e in self.equations]
 
     def without_known_angles(self, expression):
-        """``expression`` with sin, cos, tan of the determined unknowns written out."""
-        values = {f(s): f(v) for s, v in self.known.items() for f in (sp.sin, sp.cos, sp.tan)}
+        """``expression`` with sin, cos, tan of the determined unknowns as the symbols
+        ``sin(q)``, ``cos(q)`` (:meth:`Problem.circle_symbols`, their values kept in
+        :attr:`known`): an equation stays a polynomial in them instead of growing with
+        the square roots that sympy writes for cos(atan2(b, a))."""
         atoms = {a for a in expression.atoms(sp.sin, sp.cos, sp.tan)
                  if a.args[0].free_symbols & set(self.known)}
+        if not atoms:
+            return expression
+        values = {}
+        for angle in set().union(*(a.args[0].free_symbols for a in atoms)) & set(self.known):
+            sine, cosine = self.problem.circle_symbols(angle)
+            if sine not in self.known:
+                self.known[sine] = sp.expand_trig(sp.sin(self.known[angle]))
+                self.known[cosine] = sp.expand_trig(sp.cos(self.known[angle]))
+            values.update({sp.sin(angle): sine, sp.cos(angle): cosine,
+                           sp.tan(angle): sine / cosine})
         return expression.xreplace({a: sp.expand_trig(a).xreplace(values) for a in atoms})
 
     def check_consistent(self):

@@ -66,6 +66,7 @@ def _step_linear(state, tier):
     best = None
     for index, equation in enumerate(state.equations):
         for unknown in sorted(state.unknowns_of(equation), key=lambda s: s.name):
+            state.problem.budget.check()
             found = _linear(equation, unknown)
             if found is None:
                 continue
@@ -113,6 +114,7 @@ def _angles(state, expression):
 
 def _step_polar(state):
     for (i, first), (j, second) in itertools.combinations(enumerate(state.equations), 2):
+        state.problem.budget.check()
         (m1, c1), (m2, c2) = _split(state, first), _split(state, second)
         for angle in sorted(_angles(state, m1) & _angles(state, m2), key=lambda s: s.name):
             for direction, solution in _DIRECTIONS:
@@ -183,6 +185,7 @@ def _step_tan(state):
     ``tan q = Y``, the principal branch -π/2 < q < π/2)."""
     cosine, sine = sp.Dummy("c"), sp.Dummy("s")
     for index, equation in enumerate(state.equations):
+        state.problem.budget.check()
         unknowns = state.unknowns_of(equation)
         if len(unknowns) != 1:
             continue
@@ -219,10 +222,22 @@ def _step_tan(state):
     return None
 
 
+def _without(state, expression, unknown):
+    """``expression`` written without ``unknown`` when it does not depend on it (its
+    coefficient vanishes at random points), else None."""
+    if not expression.has(unknown):
+        return expression
+    found = _linear(expression, unknown)
+    if found is None or not state.vanishes(found[0]):
+        return None
+    return found[1]
+
+
 def _step_eliminate(state):
     for (i, first), (j, second) in itertools.combinations(enumerate(state.equations), 2):
         common = state.unknowns_of(first) & state.unknowns_of(second)
         for unknown in sorted(common, key=lambda s: s.name):
+            state.problem.budget.check()
             found1, found2 = _linear(first, unknown), _linear(second, unknown)
             if found1 is None or found2 is None:
                 continue
@@ -234,8 +249,8 @@ def _step_eliminate(state):
             except (sp.PolynomialError, sp.GeneratorsError, sp.CoercionFailed):
                 factor = 1
             b1, b2 = sp.cancel(a1 / factor), sp.cancel(a2 / factor)
-            eliminated = simplified(b2 * first - b1 * second)
-            if eliminated.has(unknown):
+            eliminated = _without(state, simplified(b2 * first - b1 * second), unknown)
+            if eliminated is None:
                 continue
             fewer = len(state.unknowns_of(eliminated))
             if fewer >= min(len(state.unknowns_of(first)), len(state.unknowns_of(second))):
