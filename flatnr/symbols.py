@@ -1,7 +1,8 @@
 """The symbols of the paper: s, α, T, the time t, and the coordinates of the trivial chain.
 
 ``y_i^(j)`` is the j-th time derivative of flat output component i (§II-B, §III);
-``r_i`` stands for the reference ahead, ``r_i(t+T)`` (eq. controller).
+``r_i`` stands for the reference ahead, ``r_i(t+T)`` (eq. controller), and ``r_i^(j)`` for
+the j-th time derivative of the reference at t (the feedforward law "flat-ff").
 """
 
 import re
@@ -49,6 +50,14 @@ def chain_derivative(expression, m):
 def reference_ahead(m):
     """The symbols ``r_1 … r_m`` standing for the reference ahead, ``r(t+T)``."""
     return sp.Matrix(sp.symbols(f"r_1:{m + 1}", real=True))
+
+
+def reference_derivatives(m, order):
+    """``[[r_1^(j), …, r_m^(j)] for j = 0 … order]``: the symbols of the reference's
+    derivatives at t, r(t), ṙ(t), …, r^(order)(t) (``r_i^(0)`` is r_i(t), not the reference
+    ahead ``r_i``)."""
+    return [[sp.Symbol(f"r_{i}^({j})", real=True) for i in range(1, m + 1)]
+            for j in range(order + 1)]
 
 
 def rotation(angle, *, clockwise):

@@ -352,9 +352,13 @@ def filtered_model(model, barriers, controller="flat"):
     Raises
     ------
     ParameterError
-        For an unknown controller, or barriers that do not fit the model.
+        For an unknown controller, one of the reference's derivatives ("flat-ff"), or
+        barriers that do not fit the model.
     """
-    model.controllers.check(controller)
+    if model.controllers.reference_order(controller) is not None:
+        raise ParameterError("controller", f"the barriers filter a law of the reference ahead "
+                                           f"r(t+T); {controller!r} reads the reference's "
+                                           f"derivatives: use 'flat' or 'modified'")
     return model.with_controller(filtered_name(controller), filtered_law(model, barriers,
                                                                          controller))
 

@@ -113,6 +113,9 @@ def to_nlsys(model, reference, alpha, T, *, controller="flat", name=None):
     checked = constant([0.0] * model.chain.m) if reference is None else reference
     model, checked, (alpha,), (T,), _, _ = arguments(model, checked, alpha, T, _NO_STEP, 1.0,
                                                      controller)
+    if reference is None and model.controllers.reference_order(controller) is not None:
+        raise ParameterError("reference", f"{controller!r} reads the reference's derivatives, "
+                                          f"not r(t+T) as inputs; give the reference")
     chain, field = model.chain, model.numeric.closed_loop(controller)
     flat_output = model.numeric.expression(model.flat_output, chain.z)
     states = [initial_keyword(c)[:-1] for c in chain.z]
@@ -138,10 +141,10 @@ def to_nlsys(model, reference, alpha, T, *, controller="flat", name=None):
         def update(time, z, u, params):
             return evaluate(time, z, u, params)
     else:
-        position = checked.position
+        read = model.numeric.reference_reader(controller, checked)
 
         def update(time, z, u, params):
-            return evaluate(time, z, position(time + _gains(params)[1]), params)
+            return evaluate(time, z, read(time, _gains(params)[1]), params)
 
     def output(time, z, u, params):
         return flat_output(*z)

@@ -207,15 +207,16 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
     status, index = np.zeros(runs, dtype=np.int64), np.zeros(runs, dtype=np.int64)
     final, worst, last = np.empty(runs), np.empty(runs), np.empty((runs, len(chain.z)))
     horizons, block = np.unique(T, return_inverse=True)
-    size = max(1, int(_BLOCK_BYTES // ((steps + 1) * chain.m * 8)))
+    width = len(model.controllers.reference_symbols(controller))
+    size = max(1, int(_BLOCK_BYTES // ((steps + 1) * width * 8)))
     for first in range(0, len(horizons), size):
         chosen = horizons[first:first + size]
-        blocks = kernels.reference_grid(reference, (t[None, :] + chosen[:, None]).ravel())
+        grids = kernels.reference_inputs(model, controller, reference, t[None, :],
+                                         chosen[:, None])
         members = np.flatnonzero((block >= first) & (block < first + len(chosen)))
         outputs = (np.empty(len(members), dtype=np.int64), np.empty(len(members), dtype=np.int64),
                    np.empty(len(members)), np.empty(len(members)),
                    np.empty((len(members), len(chain.z))))
-        grids = blocks.reshape(len(chosen), steps + 1, chain.m)
         serial = "serial_" if multiprocessing.parent_process() is not None else ""
         if seeds is None:
             getattr(kernel, f"{serial}batch")(

@@ -183,9 +183,9 @@ _GRID = '''
 
 @njit(cache=True, error_model="numpy")
 def grid(times, out):
-    """out[i] = r(times[i])."""
+    """out[i] = {call}(times[i])."""
     for i in range(times.shape[0]):
-        {values} = position(times[i])
+        {values} = {call}(times[i])
         {store}
 '''
 
@@ -282,27 +282,40 @@ def _common(model):
         n_u=len(u), names=(z, y, c, u, e, p))
 
 
-def _euler_source(model, reference=None):
-    """The Euler loop of ``model``: r(t_n + T) read from the grid ``r_ahead`` or, given a
-    sympy-derived ``reference``, from ``position(n * dt + T)`` inside the loop."""
-    m = model.chain.m
+def _width(model, controller):
+    """How many numbers of the reference ``controller`` reads per step."""
+    return len(model.controllers.reference_symbols(controller))
+
+
+def _reference_call(model, controller):
+    """The call that gives the reference as ``controller`` reads it at step n inside a fused
+    loop: ``position(n * dt + T)`` (r(t+T)) or ``jet(n * dt)`` (its derivatives at t)."""
+    if model.controllers.reference_order(controller) is None:
+        return "position(n * dt + T)"
+    return "jet(n * dt)"
+
+
+def _euler_source(model, controller, reference=None):
+    """The Euler loop of ``model`` under ``controller``: the reference it reads (r(t_n + T),
+    or r(t_n) … r^(q)(t_n)) from the grid ``r_ahead`` or, given a sympy-derived
+    ``reference``, from :func:`_reference_call` inside the loop."""
+    width = _width(model, controller)
     fields = _common(model)
     fields.pop("names")
     if reference is None:
         ahead = dict(ahead="r_ahead", ahead_n="r_ahead[n]", steps_doc="len(r_ahead) - 1",
                      steps_line="    steps = r_ahead.shape[0] - 1\n", reference_n="",
-                     r_ahead_n=", ".join(f"r_ahead[n, {j}]" for j in range(m)))
+                     r_ahead_n=", ".join(f"r_ahead[n, {j}]" for j in range(width)))
     else:
-        q = _names("q", m)
-        ahead = dict(ahead="steps", ahead_n="position(n dt + T)", steps_doc="steps",
-                     steps_line="",
-                     reference_n=f"        {', '.join(q)}, = position(n * dt + T)\n",
+        q, call = _names("q", width), _reference_call(model, controller)
+        ahead = dict(ahead="steps", ahead_n=call.replace(" * ", " "), steps_doc="steps",
+                     steps_line="", reference_n=f"        {', '.join(q)}, = {call}\n",
                      r_ahead_n=", ".join(q))
     return _KERNEL.format(**fields, **ahead, accept=_ACCEPT.format(**fields))
 
 
-def _real_source(model, plant):
-    """The loop :data:`_REAL` of ``model``'s controller on the FlatModel ``plant``."""
+def _real_source(model, controller, plant):
+    """The loop :data:`_REAL` of ``model``'s ``controller`` on the FlatModel ``plant``."""
     rows, inputs = len(model.states), len(model.inputs)
     fields = _common(model)
     z, y, c, u, e, p = fields.pop("names")
@@ -335,7 +348,7 @@ def _real_source(model, plant):
     fields.update(
         measure=measure, m=", ".join(m), v=", ".join(received), q=_tail(q),
         unpack_q=_unpack("q", "plant_parameters", len(q)),
-        r_ahead_n=", ".join(f"r_ahead[n, {j}]" for j in range(model.chain.m)),
+        r_ahead_n=", ".join(f"r_ahead[n, {j}]" for j in range(_width(model, controller))),
         buffer_in="; ".join(f"buffer[slot, {k}] = {name}" for k, name in enumerate(u)),
         buffer_out=", ".join(f"buffer[read, {k}]" for k in range(inputs)),
         clip_v="".join(clip(name, k, True) for k, name in enumerate(received)),
@@ -361,7 +374,7 @@ def kernel_source(model, controller):
     """The generated module of ``model`` under ``controller``: the parts of
     ``_model_source``, ``euler`` and ``batch``."""
     return (_HEADER.format(what=f"the {model.name} under the {controller!r} controller")
-            + _model_source(model, controller) + _euler_source(model) + _BATCH
+            + _model_source(model, controller) + _euler_source(model, controller) + _BATCH
             + _serial(_BATCH))
 
 
@@ -372,18 +385,28 @@ def real_source(model, controller, plant):
     return (_HEADER.format(what=f"the {model.name} under the {controller!r} controller, "
                                 f"on the plant {plant.name}")
             + _model_source(model, controller) + _jitted(plant.numeric.dynamics(), "plant")
-            + _real_source(model, plant))
+            + _real_source(model, controller, plant))
 
 
 def fused_source(model, controller, reference):
     """The generated module of ``model`` under ``controller`` tracking the sympy-derived
-    ``reference``: :func:`kernel_source`'s parts, :func:`grid_source`'s ``position`` and an
-    ``euler`` that evaluates r(n dt + T) in the loop, as ``grid`` tabulates it (the same
+    ``reference``: :func:`kernel_source`'s parts, :func:`grid_source`'s ``position`` (or
+    ``jet``, for a law of the reference's derivatives) and an ``euler`` that evaluates
+    r(n dt + T) (or r(n dt) … r^(q)(n dt)) in the loop, as ``grid`` tabulates it (the same
     expressions, so the same values)."""
     return (_HEADER.format(what=f"the {model.name} under the {controller!r} controller, "
                                 f"tracking the reference {reference.name!r}")
-            + _model_source(model, controller) + _jitted(reference.position, "position")
-            + _euler_source(model, reference))
+            + _model_source(model, controller)
+            + _reference_function(reference, model.controllers.reference_order(controller))
+            + _euler_source(model, controller, reference))
+
+
+def _reference_function(reference, order):
+    """The jitted ``position`` (r(t); ``order`` None) or ``jet`` (r(t) … r^(order)(t)) of
+    the sympy-derived ``reference``."""
+    if order is None:
+        return _jitted(reference.position, "position")
+    return _jitted(reference.jet(order), "jet")
 
 
 def _controller_key(model, controller):
@@ -412,12 +435,15 @@ def fused(model, controller, reference):
                  f"{reference.key}", lambda: fused_source(model, controller, reference))
 
 
-def grid_source(reference):
-    """The generated module of a sympy-derived reference: ``position`` and ``grid``."""
-    values = _names("r", reference.m)
-    return (_HEADER.format(what=f"the reference {reference.name!r}")
-            + _jitted(reference.position, "position")
+def grid_source(reference, order=None):
+    """The generated module of a sympy-derived reference: ``position`` and ``grid``, or, given
+    an ``order``, ``jet`` (r … r^(order)) and a ``grid`` of it."""
+    values = _names("r", reference.m * (1 if order is None else order + 1))
+    return (_HEADER.format(what=f"the reference {reference.name!r}"
+                                + ("" if order is None else f" and its derivatives to {order}"))
+            + _reference_function(reference, order)
             + _GRID.format(values=", ".join(values) + ",",
+                           call="position" if order is None else "jet",
                            store="; ".join(f"out[i, {j}] = {v}" for j, v in enumerate(values))))
 
 
@@ -433,25 +459,62 @@ def reference_grid(reference, times):
     return out
 
 
-def python_euler(model, controller, position, z, alpha, T, dt, steps):
+def jet_grid(reference, order, times):
+    """r(times), ṙ(times), …, r^(order)(times) as an array (len(times), (order + 1) m), row
+    n ordered as ``reference.jet(order)``: compiled for a sympy-derived reference, else
+    ``reference.derivatives``."""
+    times = np.ascontiguousarray(times, dtype=float)
+    width = (order + 1) * reference.m
+    if reference.expressions is None:
+        values = reference.derivatives(times.ravel(), order)
+        return np.ascontiguousarray(np.moveaxis(values, -1, 0).reshape(times.size, width))
+    grid = _load(f"grid:{order}:{reference.key}", lambda: grid_source(reference, order))
+    out = np.empty((times.size, width))
+    grid.grid(times.ravel(), out)
+    return out
+
+
+def reference_inputs(model, controller, reference, t, T):
+    """The reference as ``controller`` reads it at the times ``t`` [s] with the horizon
+    ``T`` [s] (arrays that broadcast; what the compiled loops take as ``r_ahead``).
+
+    Returns
+    -------
+    numpy.ndarray, shape broadcast(t, T).shape + (width,)
+        r(t + T) (width m; :func:`reference_grid`) for a law of the reference ahead, else
+        r(t) … r^(q)(t) (width (q + 1) m; :func:`jet_grid`, q of
+        :meth:`flatnr.system.controllers.Controllers.reference_order`).
+    """
+    order = model.controllers.reference_order(controller)
+    if order is None:
+        times = np.asarray(t + T)
+        return reference_grid(reference, times.ravel()).reshape(times.shape + (reference.m,))
+    times = np.broadcast_to(t, np.broadcast_shapes(np.shape(t), np.shape(T)))
+    return jet_grid(reference, order, times.ravel()).reshape(
+        times.shape + ((order + 1) * reference.m,))
+
+
+def python_euler(model, controller, reference, z, alpha, T, dt, steps):
     """The plain-Python reference of the compiled ``euler``: the same protocol and results.
 
-    Forward Euler z_(n+1) = z_n + dt F(z_n, position(n dt + T)) with the scalar closed
+    Forward Euler z_(n+1) = z_n + dt F(z_n, reference(n dt + T)) with the scalar closed
     loop ``field`` of :meth:`flatnr.numeric.NumericModel.parts` (the compiled loop's
-    expressions, parameters as arguments). Returns ``(status, n, samples,
+    expressions, parameters as arguments), the ``reference`` read as ``controller`` reads
+    it (:meth:`flatnr.numeric.NumericModel.reference_reader`). Returns ``(status, n, samples,
     crossings, last)``: status 0, 2 (z_n not finite) or 3 (on the singular set) at step
     n, ``last`` then z_(n-1); ``crossings`` the steps at which the singular product
     changed sign.
     """
     parts, p = model.numeric.parts(controller), tuple(model.numeric.parameter_array)
     field, singular = parts["field"], parts["singular"]
+    read = model.numeric.reference_reader(controller, reference)
     samples = np.empty((steps + 1, len(z)))
     samples[0] = z
     previous = singular(*z, *p)
     crossings = []
     for n in range(steps):
         try:
-            derivative = field(*z, *position(n * dt + T), alpha, T, *p)
+            derivative = field(*z, *read(n * dt, T), alpha, T, *p)
             following = tuple(value + dt * rate for value, rate in zip(z, derivative,
                                                                         strict=True))
         except (ArithmeticError, ValueError):

@@ -59,15 +59,18 @@ def _fail(model, controller, reference, n, last, status, alpha, T, dt):
                 + " or ".join(f"{factor} = 0" for factor in model.chain.singular_factors)
                 + f" of det(∂g/∂u_d) at t = {time:.6g} s")
     else:
+        ahead = model.controllers.reference_order(controller) is None
         try:
-            r_ahead = reference.position((n - 1) * dt + T)
+            r_ahead = model.numeric.reference_reader(controller, reference)((n - 1) * dt, T)
             bad_reference = not all(math.isfinite(value) for value in r_ahead)
         except (ArithmeticError, ValueError):
             bad_reference = True
         if bad_reference:
+            when, what = ((n - 1) * dt + T, "r(t+T)") if ahead else ((n - 1) * dt,
+                                                                    "its derivatives")
             raise TrajectoryError(f"the reference {reference.name!r} is not finite (or not "
-                                  f"defined) at t = {(n - 1) * dt + T:.6g} s, where the loop "
-                                  f"needs r(t+T); check its expressions", time - dt,
+                                  f"defined) at t = {when:.6g} s, where the loop "
+                                  f"needs {what}; check its expressions", time - dt,
                                   np.asarray(last))
         name, value = _non_finite(model, controller, last, r_ahead, alpha, T, dt)
         what = (f"diverged: {name} became {value} at t = {time:.6g} s" if name else
@@ -187,9 +190,19 @@ class Simulation:
         return kernels.reference_grid(self.reference, self.t + self.T)
 
     @cached_property
+    def reference_inputs(self):
+        """The reference as the controller reads it at the samples: :attr:`reference_ahead`
+        for a law of the reference ahead, r(t) … r^(q)(t) (shape (N, (q + 1) m),
+        :func:`flatnr.kernels.reference_inputs`) for "flat-ff"."""
+        if self.model.controllers.reference_order(self.controller) is None:
+            return self.reference_ahead
+        return kernels.reference_inputs(self.model, self.controller, self.reference, self.t,
+                                        self.T)
+
+    @cached_property
     def controls(self):
         """u̇_d of the controller at the samples, shape (N, m)."""
-        values = self.model.numeric.controls(self.controller, self.z.T, self.reference_ahead.T,
+        values = self.model.numeric.controls(self.controller, self.z.T, self.reference_inputs.T,
                                              self.alpha, self.T).T
         return _check_finite("the controls u̇_d", values, self.t)
 
@@ -322,12 +335,14 @@ def arguments(model, reference, alpha, T, dt, t_final, controller):
 
 
 def _euler(model, controller, reference, z0, alpha, T, dt, steps):
-    """Forward Euler z_(n+1) = z_n + dt F(z_n, r(t_n + T)) in the compiled core."""
+    """Forward Euler z_(n+1) = z_n + dt F(z_n, r(t_n + T)) in the compiled core (r(t_n) …
+    r^(q)(t_n) for a law of the reference's derivatives)."""
     samples, last = np.empty((steps + 1, len(z0))), np.empty(len(z0))
     crossings = np.empty(steps, dtype=np.int64)
     empty = np.empty((0, model.chain.m))
     if reference.expressions is None:
-        r_ahead = kernels.reference_grid(reference, np.arange(steps + 1) * dt + T)
+        r_ahead = kernels.reference_inputs(model, controller, reference,
+                                           np.arange(steps + 1) * dt, T)
         status, index, found, _, _ = kernels.kernel(model, controller).euler(
             np.array(z0), r_ahead, empty, 0, alpha, T, dt, SINGULAR_TOLERANCE,
             model.numeric.parameter_array, samples, crossings, last)
@@ -362,14 +377,15 @@ def _accurate(model, controller, reference, z0, alpha, T, dt, steps):
     import scipy.integrate
 
     times = np.arange(steps + 1) * dt
-    field, position = model.numeric.closed_loop(controller), reference.position
+    field = model.numeric.closed_loop(controller)
+    read = model.numeric.reference_reader(controller, reference)
     budget = [12 * ACCURATE_STEPS]
 
     def rate(time, state):
         budget[0] -= 1
         if budget[0] < 0:
             raise _TooStiff(time)
-        return field(*state, *position(time + T), alpha, T)
+        return field(*state, *read(time, T), alpha, T)
 
     try:
         solution = scipy.integrate.solve_ivp(rate, (0.0, times[-1]), z0, method="DOP853",
@@ -401,7 +417,7 @@ def _accurate(model, controller, reference, z0, alpha, T, dt, steps):
 
 def _real(model, controller, reference, z0, alpha, T, dt, steps, conditions):
     """The loop of :mod:`flatnr.plants` in the compiled core, or in Python for a Plant."""
-    r_ahead = kernels.reference_grid(reference, np.arange(steps + 1) * dt + T)
+    r_ahead = kernels.reference_inputs(model, controller, reference, np.arange(steps + 1) * dt, T)
     seed = conditions.seed
     if seed is None:
         seed = int(np.random.default_rng().integers(plants.SEED_LIMIT)) if conditions.noisy \

@@ -12,7 +12,7 @@ time (:attr:`NumericModel.parameter_array`).
 import numpy as np
 import sympy as sp
 
-from ..symbols import T, alpha, reference_ahead
+from ..symbols import T, alpha
 
 
 def _lambdify(arguments, expressions, *, vector):
@@ -56,7 +56,8 @@ class NumericModel:
         """The scalar (math module) functions the compiled core is generated from, each with
         the :attr:`parameters` as trailing arguments (values not substituted):
 
-        * ``controls(*z, *r_ahead, alpha, T, *p)``: u̇_d of ``controller``;
+        * ``controls(*z, *r_ahead, alpha, T, *p)``: u̇_d of ``controller``, ``r_ahead`` the
+          reference as it reads it (:meth:`arguments`);
         * ``inputs(*z, *u̇_d, *p)``: the model inputs u (extended ones are components of z);
         * ``dynamics(*x, *u, *p)``: the model's f(x, u);
         * ``extension(*z, *u̇_d, *p)``: the rates of the components of z beyond x (the
@@ -75,7 +76,7 @@ class NumericModel:
             chain, model, p = self.chain, self.model, list(self.parameters)
             rows = len(model.states)
             expressions = {
-                "controls": ([*self.loop_arguments, *p], model.controllers[controller]),
+                "controls": ([*self.arguments(controller), *p], model.controllers[controller]),
                 "inputs": ([*chain.z, *chain.controls, *p],
                            [chain.recovered.get(u, u) for u in model.inputs]),
                 "extension": ([*chain.z, *chain.controls, *p], chain.vector_field[rows:, :]),
@@ -87,7 +88,7 @@ class NumericModel:
                 [*chain.z, *p], sp.Mul(*chain.singular_factors), vector=False)
             self._functions[key]["dynamics"] = self.dynamics()
             self._functions[key]["field"] = _lambdify(
-                [*self.loop_arguments, *p], tuple(self.closed_loop_field(controller)),
+                [*self.arguments(controller), *p], tuple(self.closed_loop_field(controller)),
                 vector=False)
         return self._functions[key]
 
@@ -111,10 +112,23 @@ class NumericModel:
             self._functions[key, vector] = _lambdify(arguments, expressions, vector=vector)
         return self._functions[key, vector]
 
-    @property
-    def loop_arguments(self):
-        """The arguments of the closed loop: ``[*z, *r(t+T), alpha, T]``."""
-        return [*self.chain.z, *reference_ahead(self.chain.m), alpha, T]
+    def arguments(self, controller):
+        """The arguments of the closed loop of ``controller``: ``[*z, *reference, alpha, T]``,
+        the reference as the law reads it
+        (:meth:`flatnr.system.controllers.Controllers.reference_symbols`)."""
+        return [*self.chain.z, *self.model.controllers.reference_symbols(controller), alpha, T]
+
+    def reference_reader(self, controller, reference):
+        """The reference as ``controller`` reads it at one time: ``read(t, T)`` → tuple of
+        floats, r(t + T) (``reference.position``) for a law of the reference ahead, else
+        r(t), ṙ(t), …, r^(q)(t) (``reference.jet(q)``, q of
+        :meth:`~flatnr.system.controllers.Controllers.reference_order`)."""
+        order = self.model.controllers.reference_order(controller)
+        if order is None:
+            position = reference.position
+            return lambda time, horizon: position(time + horizon)
+        jet = reference.jet(order)
+        return lambda time, horizon: jet(time)
 
     def closed_loop_field(self, controller):
         """ż = F(z, r(t+T)) of ``controller`` as a sympy Matrix (parameters not substituted)."""
@@ -123,8 +137,9 @@ class NumericModel:
                                                          strict=True)))
 
     def closed_loop(self, controller):
-        """Scalar ż = F(z, r(t+T)): ``f(*z, *r_ahead, alpha, T) -> tuple`` (math module)."""
-        return self._function(("closed_loop", controller), self.loop_arguments,
+        """Scalar ż = F(z, r(t+T)): ``f(*z, *r_ahead, alpha, T) -> tuple`` (math module),
+        ``r_ahead`` the reference as ``controller`` reads it (:meth:`arguments`)."""
+        return self._function(("closed_loop", controller), self.arguments(controller),
                               self.closed_loop_field(controller), vector=False)
 
     def singular_product(self):
@@ -141,8 +156,9 @@ class NumericModel:
             A controller name of ``model.controllers.names``.
         z : array_like, shape (len(z), …)
             Closed-loop states, one per column.
-        r_ahead : array_like, shape (m, …)
-            The reference ahead r(t+T) at the same columns.
+        r_ahead : array_like, shape (m, …) or ((q + 1) m, …)
+            The reference ahead r(t+T) at the same columns, or, for a law of the
+            reference's derivatives (:meth:`arguments`), r, ṙ, …, r^(q) at t.
         alpha_value, T_value : float
             The speedup and the horizon [s].
 
@@ -150,7 +166,7 @@ class NumericModel:
         -------
         numpy.ndarray, shape (m, …)
         """
-        function = self._function(("controls", controller), self.loop_arguments,
+        function = self._function(("controls", controller), self.arguments(controller),
                                   self.model.controllers[controller], vector=True)
         return function(*z, *r_ahead, alpha_value, T_value)
 

@@ -34,6 +34,7 @@ class Reference:
         self.start = start
         self.expressions = expressions
         self._key = None
+        self._jets = {}
 
     @property
     def position(self):
@@ -41,6 +42,22 @@ class Reference:
         if self._position is None:
             self._position = sp.lambdify(t, tuple(self.expressions), "math")
         return self._position
+
+    def jet(self, order):
+        """r(t), ṙ(t), …, r^(order)(t) as one flat tuple of (order + 1) m floats for a float
+        ``t``, ``(r_1, …, r_m, ṙ_1, …, r_m^(order))``: the per-step call of a law of the
+        reference's derivatives (lambdified once per order from the expressions, math
+        module; otherwise :meth:`derivatives` at that time)."""
+        if order not in self._jets:
+            if self.expressions is None:
+                def jet(time):
+                    return tuple(float(c) for c in self.derivatives(time, order).ravel())
+            else:
+                jet = sp.lambdify(t, tuple(self.expressions.diff(t, j)[i]
+                                           for j in range(order + 1) for i in range(self.m)),
+                                  "math")
+            self._jets[order] = jet
+        return self._jets[order]
 
     @property
     def key(self):

@@ -3,9 +3,9 @@
 Each control step evaluates the law u̇_d = (δ̇, ȧ) of ``model.controllers`` ("flat" by
 default) at z = (x, a), with a this controller's own integral of ȧ (the extended input of
 the dynamic extension, §III), and the reference ahead r(t + T) (``reference.position``, the
-simulator's per-step call), and commands (a, ω_δ = δ̇); a is then advanced by forward Euler
-over the control period. With limits, a and ω_δ are clipped and so is the integral of ȧ (it
-stays inside the a limits).
+simulator's per-step call; the derivatives r … r^(k+2) at t for "flat-ff"), and commands
+(a, ω_δ = δ̇); a is then advanced by forward Euler over the control period. With limits, a
+and ω_δ are clipped and so is the integral of ȧ (it stays inside the a limits).
 
 The step is plain Python on floats: the law is lambdified once per model and controller for
 scalars (math module, common subexpressions eliminated, the model's parameters
@@ -31,14 +31,15 @@ _LAWS = {}
 
 def scalar_law(model, controller):
     """u̇_d of ``model.controllers[controller]`` as a scalar function
-    ``law(*z, *r_ahead, alpha, T) -> (δ̇, ȧ)`` (math module, parameters substituted),
+    ``law(*z, *r_ahead, alpha, T) -> (δ̇, ȧ)`` (math module, parameters substituted;
+    ``r_ahead`` as the law reads the reference, :meth:`flatnr.numeric.NumericModel.arguments`),
     lambdified once per model (``model.numeric_key``) and controller."""
     key = (model.numeric_key, controller)
     if key not in _LAWS:
         values = model.parameter_values
         expressions = tuple(sp.sympify(e).xreplace(values)
                             for e in model.controllers[controller])
-        _LAWS[key] = sp.lambdify(model.numeric.loop_arguments, expressions, modules="math",
+        _LAWS[key] = sp.lambdify(model.numeric.arguments(controller), expressions, modules="math",
                                  cse=True)
     return _LAWS[key]
 
@@ -79,7 +80,7 @@ class NewtonRaphson(Baseline):
                                        f"reduce dt")
         self.controller = self.model.controllers.check(self.gains["controller"])
         self._law = scalar_law(self.model, self.controller)
-        self._position = self.reference.position
+        self._reference = self.model.numeric.reference_reader(self.controller, self.reference)
         self._a_low, self._a_high = _bounds(self.limits, "a")
         self._rate_low, self._rate_high = _bounds(self.limits, "omega_delta")
         self.acceleration = 0.0
@@ -98,7 +99,7 @@ class NewtonRaphson(Baseline):
         p_x, p_y, theta, v, delta = (float(c) for c in state)
         a = self.acceleration
         delta_rate, acceleration_rate = self._law(p_x, p_y, theta, v, delta, a,
-                                                  *self._position(t + self.T), self.alpha,
+                                                  *self._reference(t, self.T), self.alpha,
                                                   self.T)
         delta_rate = min(max(delta_rate, self._rate_low), self._rate_high)
         self.acceleration = min(max(a + acceleration_rate * self.dt, self._a_low),
