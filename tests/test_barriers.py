@@ -115,7 +115,7 @@ def test_compiled_filter_matches_the_plain_python_loop():
     steps = 1000
     model, controller = scenario.filtered_model, barriers.filtered_name("flat")
     status, _, samples, _, _ = kernels.python_euler(
-        model, controller, scenario.reference.position, tuple(simulation.z[0]),
+        model, controller, scenario.reference, tuple(simulation.z[0]),
         scenario.alpha, scenario.T, scenario.dt, steps)
     assert status == 0
     assert np.allclose(samples, simulation.z[:steps + 1], rtol=1e-9, atol=1e-9)

@@ -26,7 +26,7 @@ def assert_same_run(model, reference, alpha, T, controller, t_final=HORIZON, **i
     state at which both stop."""
     z0 = _initial_state(model, reference, initial)
     status, n, samples, crossings, last = kernels.python_euler(
-        model, controller, reference.position, z0, alpha, T, DT, round(t_final / DT))
+        model, controller, reference, z0, alpha, T, DT, round(t_final / DT))
     if status:
         with pytest.raises(flatnr.TrajectoryError) as caught:
             flatnr.simulate(model, reference, alpha, T, t_final=t_final, controller=controller,
@@ -147,7 +147,8 @@ def _grid_and_fused(model, reference, alpha, T, controller, t_final, **initial):
                 z0.copy(), steps, empty, 0, alpha, T, DT, SINGULAR_TOLERANCE,
                 model.numeric.parameter_array, samples, crossings, last)
         else:
-            grid = kernels.reference_grid(reference, np.arange(steps + 1) * DT + T)
+            grid = kernels.reference_inputs(model, controller, reference,
+                                            np.arange(steps + 1) * DT, T)
             result = kernels.kernel(model, controller).euler(
                 z0.copy(), grid, empty, 0, alpha, T, DT, SINGULAR_TOLERANCE,
                 model.numeric.parameter_array, samples, crossings, last)

@@ -140,7 +140,7 @@ def test_parameters_are_arguments(tmp_path, monkeypatch):
         run = flatnr.simulate(model, "sine", ALPHA, T, t_final=1.0)
         modules.append(sorted(tmp_path.glob("*.py")))
         z0 = _initial_state(model, flatnr.sine(), {})
-        _, _, samples, _, _ = kernels.python_euler(model, "flat", flatnr.sine().position, z0,
+        _, _, samples, _, _ = kernels.python_euler(model, "flat", flatnr.sine(), z0,
                                                    ALPHA, T, 1e-3, 1000)
         np.testing.assert_allclose(run.z, samples, rtol=1e-12, atol=1e-12)
     assert modules[0] == modules[1] and len(modules[0]) == 1

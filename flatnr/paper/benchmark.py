@@ -221,7 +221,7 @@ def scenario(model_name, reference_name, repeats, steps=STEPS):
     seconds["handwritten"], z_hand = _median(
         lambda: _handwritten(model_name, np.array(z0), alpha, T, steps), 4 * repeats)
     seconds["python"], python = _median(
-        lambda: kernels.python_euler(model, "flat", reference.position, z0, alpha, T, DT, steps),
+        lambda: kernels.python_euler(model, "flat", reference, z0, alpha, T, DT, steps),
         max(1, repeats // 2))
     seconds["python_control"], response = _median(
         lambda: control.input_output_response(system, t, r_ahead.T, X0=z0),
