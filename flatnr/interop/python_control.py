@@ -91,7 +91,8 @@ def to_nlsys(model, reference, alpha, T, *, controller="flat", name=None):
         For a bad argument, named (as :func:`flatnr.simulate` checks it): an unknown
         model, reference or controller, α or T not one finite number > 0 (also when
         given through ``params``), a reference whose size is not the flat output's, a
-        name that is not a non-empty string.
+        name that is not a non-empty string, no reference for a law of the reference's
+        derivatives ("flat-ff": it reads r … r^(k+2) at t, not r(t+T) as inputs).
     TrajectoryError
         From the update function, when F cannot be evaluated or is not finite at a
         state (on the singular set of ∂g/∂u_d, e.g. v = 0 for the vehicles).

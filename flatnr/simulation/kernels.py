@@ -17,7 +17,10 @@ sympy-derived reference r(t) is compiled the same way, either to tabulate
 r(t_n + T) on the grid before the loop (:func:`reference_grid`) or, fused, inside
 a loop that evaluates r(n dt + T) itself (:func:`fused`: the same expressions and
 times, so the same values and trajectory); any other reference is tabulated by
-numpy (the loop itself never calls Python).
+numpy (the loop itself never calls Python). A law of the reference's derivatives
+("flat-ff") reads r(t_n), ṙ(t_n), …, r^(q)(t_n) instead of r(t_n + T), tabulated
+(:func:`jet_grid`) or fused (``jet``) the same way: :func:`reference_inputs` is what
+every loop is given per step.
 """
 
 import importlib.util

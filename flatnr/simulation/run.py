@@ -467,7 +467,8 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
         The horizon of the run [s], >= dt.
     controller : str
         One of :data:`flatnr.controllers.CONTROLLERS`, or a law the model was given by
-        :meth:`FlatModel.with_controller`.
+        :meth:`FlatModel.with_controller`; "flat-ff" reads the reference's derivatives
+        r … r^(k+2) at t (``reference.derivatives``) instead of r(t+T).
     method : str
         "euler" (the paper's forward Euler, compiled) or "accurate" (DOP853, rtol 1e-11).
     limits : dict, optional
