@@ -260,7 +260,9 @@ def check_delay(conditions, steps, delay, dt):
 
 
 def saturated_seconds(conditions, counts, dt):
-    """``{limited name: time [s] saturated}`` from the step counts of the loop."""
+    """``{limited name: time [s] saturated}`` from the step counts of the loop: the steps
+    at which the value was at or beyond a bound (clipped, or held at it as a clamped
+    integrator is), times ``dt``."""
     return {name: counts[..., index] * dt for name, index in conditions.limited.items()}
 
 
@@ -271,7 +273,7 @@ def python_loop(model, controller, conditions, z0, r_ahead, alpha, T, dt, seed):
     2 (non-finite) or 3 (singular set) at step n; ``samples`` the controller's z (the
     measured model state without noise, and its integrators; the last is z_(n-1) on
     failure), ``applied`` the inputs the plant received, ``plant_state`` its state,
-    ``counts`` the saturated steps, ``crossings`` the steps at which the singular product
+    ``counts`` the steps at or beyond a bound, ``crossings`` the steps at which the singular product
     changed sign. The noise is numpy's ``default_rng(seed)``, one draw per noisy
     component per step (not the compiled core's numba stream).
     """
@@ -301,9 +303,8 @@ def python_loop(model, controller, conditions, z0, r_ahead, alpha, T, dt, seed):
         history.append(parts["inputs"](*seen, *e, *controls, *p))
         received = list(history[max(n - conditions.delay, 0)])
         for k, value in enumerate(received):
-            clipped = min(max(value, low[k]), high[k])
-            counts[k] += n < steps and clipped != value
-            received[k] = clipped
+            counts[k] += n < steps and not low[k] < value < high[k]
+            received[k] = min(max(value, low[k]), high[k])
         samples[n], applied[n], states[n] = (*true, *e), received, x
         if n == steps:
             break

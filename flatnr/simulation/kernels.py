@@ -315,13 +315,14 @@ def _real_source(model, plant):
                       for i in range(rows))
 
     def clip(name, index, received):
-        """Clip ``name`` into [low, high][index], counting the steps (of the time spent,
-        n < steps, for a received input)."""
+        """Clip ``name`` into [low, high][index], counting the steps at or beyond a bound
+        (of the time spent, n < steps, for a received input): a value held exactly at its
+        bound, as a clamped integrator is, counts as saturated."""
         count_line = (f"\n{' ' * 12}if n < steps:\n{' ' * 16}saturated[{index}] += 1"
                       if received else f"\n{' ' * 12}saturated[{index}] += 1")
-        return (f"        if {name} < low[{index}]:\n"
+        return (f"        if {name} <= low[{index}]:\n"
                 f"            {name} = low[{index}]{count_line}\n"
-                f"        elif {name} > high[{index}]:\n            {name} = high[{index}]"
+                f"        elif {name} >= high[{index}]:\n            {name} = high[{index}]"
                 f"{count_line}\n")
 
     windup = ""

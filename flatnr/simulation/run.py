@@ -114,8 +114,9 @@ class Simulation:
         Under real conditions, the inputs the plant received (clipped, delayed); then
         also ``inputs``. None for the paper's loop.
     saturated : dict of str to float
-        Time [s] spent saturated per limited name (steps with a clipped input or state,
-        times dt).
+        Time [s] spent saturated per limited name: steps at which the input or state was
+        at or beyond a bound (clipped, or held exactly at it, as a clamped integrator is),
+        times dt.
     seed : int or None
         The seed of the measurement noise.
     plant_state : numpy.ndarray or None
