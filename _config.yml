@@ -44,6 +44,9 @@ sphinx:
       default_mode: auto   # the theme logs an error on a first visit without it
     mathjax_path: mathjax/tex-mml-chtml.js
     bibtex_reference_style: author_year
+    # text/markdown outputs (the notebooks' tables) are MyST, for the whole book: tables
+    # and $…$ math (the default, CommonMark, has no tables; gfm has no math)
+    nb_render_markdown_format: myst
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     nb_ipywidgets_js: {}   # no widget JavaScript from a CDN: the site must work offline

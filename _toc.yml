@@ -30,6 +30,9 @@ parts:
   - caption: Against the usual trackers
     chapters:
       - file: notebooks/15_comparison
+  - caption: Others' code
+    chapters:
+      - file: notebooks/18_findings
   - caption: Errata
     chapters:
       - file: notebooks/16_errata

@@ -1,7 +1,9 @@
 """The built book in headless Chromium with the network cut off (run after the build).
 
 Every page of the table of contents is visited; a page fails on a JavaScript error,
-an image that did not load, TeX left untypeset, or an internal link to a missing
+an image that did not load, TeX left untypeset, Markdown left unrendered in the text a
+reader sees outside code blocks (pipe-table rows or rules, ``**bold**``), an equation or
+a table that needs horizontal scrolling at 1280 px, or an internal link to a missing
 page or anchor. Screenshots of the landing page and of a simulation page go to
 ``_build/screenshots/``.
 """
@@ -77,6 +79,28 @@ def _open(page, name):
     page.evaluate("() => window.MathJax && MathJax.startup && MathJax.startup.promise")
 
 
+# Markdown that a renderer left as text: a table's rule |---|, a row | a | b | (CommonMark
+# runs the rows of a table together into one paragraph), **bold**.
+RAW_MARKDOWN = re.compile(r"\|\s*:?-{3,}:?\s*\||\|[^|\n]+\|[^|\n]+\|[^|\n]+\||\*\*[^*\s][^*]*\*\*")
+
+# The displayed equations and the tables whose box, or a box around them inside the page's
+# article, is wider than it shows (the reader would have to scroll sideways).
+SCROLLING = """() => {
+  const article = document.querySelector('article') || document.body;
+  const wide = [];
+  for (const element of article.querySelectorAll('mjx-container[display="true"], table')) {
+    for (let box = element; box && box !== article.parentElement; box = box.parentElement) {
+      if (box.scrollWidth > box.clientWidth + 1) {
+        wide.push(`${element.tagName.toLowerCase()} ${box.scrollWidth}px in `
+                  + `${box.clientWidth}px: ${element.textContent.slice(0, 60)}`);
+        break;
+      }
+    }
+  }
+  return wide;
+}"""
+
+
 def _anchor_exists(target_file, fragment):
     html = target_file.read_text(encoding="utf-8")
     return re.search(rf'id="{re.escape(fragment)}"', html) is not None
@@ -96,9 +120,13 @@ def test_page_renders_offline(page, name):
         ".forEach(e => e.remove()); return main.innerText; }")
     raw_tex = re.findall(r"\\\(|\\\[|\$[^$\s][^$]*\$", text)
     assert raw_tex == [], f"{name}: untypeset TeX in the rendered text: {raw_tex[:5]}"
+    raw_markdown = RAW_MARKDOWN.findall(text)
+    assert raw_markdown == [], f"{name}: unrendered Markdown in the text: {raw_markdown[:5]}"
     typeset = page.evaluate("() => document.querySelectorAll('mjx-container').length")
     has_math = page.evaluate("() => document.querySelectorAll('.math').length")
     assert typeset >= has_math, f"{name}: {has_math} math blocks but {typeset} typeset"
+    wide = page.evaluate(SCROLLING)
+    assert wide == [], f"{name}: needs horizontal scrolling at 1280 px: {wide[:5]}"
     for href in page.evaluate("() => [...document.querySelectorAll('a[href]')].map(a => a.href)"):
         url = urlparse(href)
         if url.scheme != "file":
