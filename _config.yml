@@ -1,5 +1,5 @@
 # Jupyter Book 1.x configuration (pinned in environment.txt).
-title: "α-stability of flat systems under Newton–Raphson tracking: a reproduction"
+title: "α-stability of flat systems under Newton–Raphson tracking: the paper, checked and extended"
 author: The flatnr developers
 copyright: "2026"
 only_build_toc_files: true

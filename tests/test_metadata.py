@@ -110,7 +110,10 @@ def test_citation_names_the_paper():
     families = [author["family-names"] for author in paper["authors"]]
     assert families == ["Ali Sabry", "Notomista"]
     bib = (ROOT / "book" / "references.bib").read_text(encoding="utf-8")
-    entry = bib[bib.index("@misc{alisabry2025alpha"):].split("\n}", 1)[0]
+    entry = bib[bib.index("@inproceedings{alisabry2025alpha"):].split("\n}", 1)[0]
     assert f"year         = {{{paper['year']}}}" in entry
+    assert paper["type"] == "conference-paper" and paper["year"] == 2026
+    assert "ITSC" in paper["collection-title"] and "ITSC" in entry
+    assert paper["url"] == "https://arxiv.org/abs/2605.29231" and "arXiv:2605.29231" in entry
     for author in paper["authors"]:
         assert f"{author['family-names']}, {author['given-names']}" in entry
