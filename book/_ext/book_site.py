@@ -5,6 +5,8 @@
   the copy placed under ``_static/mathjax``.
 - Inline scripts that the toolchain adds twice to a page (sphinx-thebe's
   ``const THEBE_JS_URL`` then fails as a redeclaration) are kept once.
+- ``static/book_site.css`` sets the notebooks' printed tables in a smaller font, so that
+  they fit the page's column at 1280 px.
 """
 
 import shutil
@@ -13,6 +15,7 @@ from pathlib import Path
 import mathjax
 
 MATHJAX = Path(mathjax.__file__).parent / "static" / "mathjax" / "es5"
+STATIC = Path(__file__).parent / "static"
 
 
 def _copy_mathjax(app, exception):
@@ -31,7 +34,13 @@ def _drop_repeated_inline_scripts(app, pagename, templatename, context, doctree)
     context["script_files"] = kept
 
 
+def _add_static(app):
+    app.config.html_static_path.append(str(STATIC))
+
+
 def setup(app):
+    app.connect("builder-inited", _add_static)
+    app.add_css_file("book_site.css")
     app.connect("build-finished", _copy_mathjax)
     app.connect("html-page-context", _drop_repeated_inline_scripts)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

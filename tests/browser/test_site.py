@@ -80,15 +80,19 @@ def _open(page, name):
 
 
 # Markdown that a renderer left as text: a table's rule |---|, a row | a | b | (CommonMark
-# runs the rows of a table together into one paragraph), **bold**.
-RAW_MARKDOWN = re.compile(r"\|\s*:?-{3,}:?\s*\||\|[^|\n]+\|[^|\n]+\|[^|\n]+\||\*\*[^*\s][^*]*\*\*")
+# runs the rows of a table together into one paragraph), **bold** (within a line; the
+# API page's signatures, with their **keywords, are not searched).
+RAW_MARKDOWN = re.compile(r"\|\s*:?-{3,}:?\s*\||\| [^|\n]+ \| [^|\n]+ \||\*\*[^*\s][^*\n]*\*\*")
 
-# The displayed equations and the tables whose box, or a box around them inside the page's
-# article, is wider than it shows (the reader would have to scroll sideways).
+# The displayed equations of the prose and all tables whose box, or a box around them inside
+# the page's article, is wider than it shows (the reader would have to scroll sideways). An
+# expression a cell prints (a sympy matrix) may be wider than any page and scroll.
 SCROLLING = """() => {
   const article = document.querySelector('article') || document.body;
   const wide = [];
-  for (const element of article.querySelectorAll('mjx-container[display="true"], table')) {
+  const shown = [...article.querySelectorAll('mjx-container[display="true"]')]
+    .filter(e => !e.closest('.cell_output'));
+  for (const element of [...shown, ...article.querySelectorAll('table')]) {
     for (let box = element; box && box !== article.parentElement; box = box.parentElement) {
       if (box.scrollWidth > box.clientWidth + 1) {
         wide.push(`${element.tagName.toLowerCase()} ${box.scrollWidth}px in `
@@ -116,7 +120,7 @@ def test_page_renders_offline(page, name):
     assert broken == [], f"{name}: images that did not load: {broken}"
     text = page.evaluate(
         "() => { const main = document.querySelector('main, article, body').cloneNode(true);"
-        " main.querySelectorAll('pre, code, script, style, mjx-container')"
+        " main.querySelectorAll('pre, code, script, style, mjx-container, .sig')"
         ".forEach(e => e.remove()); return main.innerText; }")
     raw_tex = re.findall(r"\\\(|\\\[|\$[^$\s][^$]*\$", text)
     assert raw_tex == [], f"{name}: untypeset TeX in the rendered text: {raw_tex[:5]}"
