@@ -879,14 +879,14 @@ def test_own_model_errors_are_one_line(capsys, tmp_path, argv, names):
     assert_one_line_error(status, out, err, *names)
 
 
-def test_one_component_model(capsys, tmp_path, no_simulation):
-    """A flat output of one component: an error without a start names ``--initial q0`` (no
-    flag of its own); the figure, which draws a planar path, is refused first."""
+def test_one_component_model(capsys, tmp_path):
+    """A flat output of one component with --plot (which draws y(t) against r(t)): an error
+    without a start names ``--initial q0`` (no flag of its own), and no figure is written."""
     (tmp_path / "line.py").write_text(LINE)
     model = f"{tmp_path / 'line.py'}:model"
     status, out, err = run(capsys, "simulate", model, "sin(t)", "--alpha", "10", "--T", "0.5",
                            "--plot", str(tmp_path / "r.png"))
-    assert_one_line_error(status, out, err, "argument --plot", "1 component")
+    assert_one_line_error(status, out, err, "argument --initial q0", "has no start")
     assert files_in(tmp_path) == ["line.py"]
 
 

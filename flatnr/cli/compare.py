@@ -17,11 +17,22 @@ from ..comparison.study import (
     trajectory_key,
 )
 from ..errors import ParameterError
-from ..progress import progress_bar
+from ..progress import ProgressBar, duration
 from .errors import CommandLineError, parameter_message
 
 HELP = "NR against the baseline controllers"
 DESCRIPTION = study.DESCRIPTION
+QUICK_TASKS = ("lane-change",)
+"""The tasks of ``compare --quick``: the shortest (10 s)."""
+QUICK_CONTROLLERS = ("nr", "pure-pursuit", "stanley", "lqr", "mpc")
+"""The controllers of ``compare --quick``: all but the slowest, nmpc."""
+STEP_US = {"nr": 10.0, "pure-pursuit": 410.0, "stanley": 600.0, "lqr": 2800.0,
+           "mpc": 9800.0, "nmpc": 13400.0}
+"""The mean compute per control step [µs] of each controller over the recorded comparison
+(comparison/results.json, a 2-core Xeon), for the expected time of a comparison."""
+LOOP_US = 100.0
+"""The plant's fine steps and the loop per control step [µs], the same for every
+controller (measured on the same machine)."""
 
 
 def _names(text, known, what):
@@ -39,8 +50,14 @@ def add_arguments(parser):
                         help="comma-separated task names (default: all: sine, spiral, "
                              "lane-change, stanley-course, figure-eight-slow, "
                              "figure-eight-fast)")
-    parser.add_argument("--controllers", metavar="LIST", default=",".join(CONTROLLERS),
-                        help="comma-separated controller names (default %(default)s)")
+    parser.add_argument("--controllers", metavar="LIST",
+                        help=f"comma-separated controller names (default: "
+                             f"{','.join(CONTROLLERS)})")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"a quick look, in about 15 s on an idle machine: the tasks "
+                             f"{', '.join(QUICK_TASKS)} and the controllers "
+                             f"{', '.join(QUICK_CONTROLLERS)} (the full comparison takes "
+                             f"about ten minutes)")
     parser.add_argument("--json", action="store_true",
                         help="print a JSON list of rows {task, controller, limits, rms_error, "
                              "max_error, step_us_mean, step_us_p99, ...}")
@@ -54,6 +71,29 @@ def add_arguments(parser):
                              "comparison/results.json (and its trajectories)")
 
 
+def expected_seconds(chosen, controllers):
+    """The expected seconds of each run of :func:`flatnr.comparison.compare` on the tasks
+    ``chosen`` (None: all) and ``controllers``, in its order: the control steps of the
+    task times :data:`STEP_US` of the controller (an unknown one: the slowest) plus
+    :data:`LOOP_US`."""
+    names = list(tasks.tasks()) if chosen is None else chosen
+    slowest = max(STEP_US.values())
+    return [tasks.get_task(task).duration / study.CONTROL_PERIOD
+            * (STEP_US.get(controller, slowest) + LOOP_US) * 1e-6
+            for task in names for controller in controllers for _ in (False, True)]
+
+
+def plan(chosen, controllers, expected):
+    """What ``compare`` says before it starts: how many runs, of what, and how long."""
+    count = len(tasks.tasks()) if chosen is None else len(chosen)
+    quick = expected_seconds(list(QUICK_TASKS), list(QUICK_CONTROLLERS))
+    return (f"compare: {len(expected)} runs ({count} task{'s' * (count != 1)} × "
+            f"{len(controllers)} controller{'s' * (len(controllers) != 1)} × without and "
+            f"with limits), expected about {duration(sum(expected))} on an idle 2-core "
+            f"machine" + ("" if sum(expected) < 60 else
+                          f"; --quick takes about {duration(sum(quick))}"))
+
+
 def main(arguments):
     """Run the ``compare`` command on parsed ``arguments``; return the exit status.
 
@@ -63,9 +103,15 @@ def main(arguments):
         For an unknown or unavailable task or controller name (the one error line).
     """
     try:
-        chosen = (None if arguments.tasks is None else
-                 _names(arguments.tasks, list(tasks.tasks()), "tasks"))
-        controllers = _names(arguments.controllers, list(baselines.BASELINES), "controllers")
+        if arguments.quick and (arguments.tasks is not None or arguments.controllers is not None
+                                or arguments.record):
+            raise ParameterError("quick", "is its own choice of tasks and controllers; give "
+                                          "it without --tasks, --controllers and --record")
+        chosen = (list(QUICK_TASKS) if arguments.quick else None if arguments.tasks is None
+                  else _names(arguments.tasks, list(tasks.tasks()), "tasks"))
+        controllers = (list(QUICK_CONTROLLERS) if arguments.quick else list(CONTROLLERS)
+                       if arguments.controllers is None else
+                       _names(arguments.controllers, list(baselines.BASELINES), "controllers"))
         for name in controllers:
             try:
                 baselines.get(name)
@@ -90,7 +136,10 @@ def main(arguments):
             if output is not None and row["controller"] in STORED_CONTROLLERS:
                 runs[trajectory_key(row["task"], row["controller"], row["limits"])] = result
 
-        rows = study.compare(chosen, controllers, progress=progress_bar, keep=keep)
+        expected = expected_seconds(chosen, controllers)
+        if sys.stderr.isatty():
+            print(plan(chosen, controllers, expected), file=sys.stderr)
+        rows = study.compare(chosen, controllers, progress=ProgressBar(expected), keep=keep)
     except ParameterError as error:
         raise CommandLineError(parameter_message(error)) from None
     if output is not None:

@@ -1,11 +1,12 @@
 """``python -m flatnr figures``: every paper figure as PNG and PDF
-(:func:`flatnr.paper.figures.write_all`), with a progress bar on a terminal."""
+(:func:`flatnr.paper.figures.write_all`), with a progress bar and its time estimate on a
+terminal."""
 
 import sys
 
 from .. import output
 from ..errors import ParameterError, TrajectoryError
-from ..progress import progress_bar
+from ..progress import ProgressBar
 from .errors import CommandLineError, parameter_message
 from .plots import pyplot
 
@@ -31,11 +32,11 @@ def main(arguments):
     pyplot()
     from ..paper import figures
 
-    open_line = []
+    open_line, bar = [], ProgressBar()
 
     def progress(done, total, name):
         open_line[:] = [done < total]
-        progress_bar(done, total, name)
+        bar(done, total, name)
 
     try:
         try:

@@ -1,5 +1,6 @@
-"""The figure of a run (``simulate --plot``): the path of its flat output against the
-reference's, drawn with a few thousand of its samples (:func:`drawn_samples`)."""
+"""The figure of a run (``simulate --plot``): its flat output against the reference (a
+path when planar, else against time) beside the tracking error over time, drawn with a few
+thousand of its samples (:func:`drawn_samples`)."""
 
 import dataclasses
 from pathlib import Path
@@ -15,23 +16,46 @@ NO_PLOT_FORMATS = {"pgf": "needs a LaTeX installation"}
 """matplotlib's file formats that ``--plot`` refuses, and why."""
 
 
+def _curves(result):
+    """The curves the figure draws, each ``(points (N, 2), extent)``: the flat output's
+    and the reference's path when planar, else each component and its reference against
+    time; and the tracking error against time on a log scale."""
+    with np.errstate(all="ignore"):
+        y, r, t = flat_output_path(result), result.r, result.t
+        curves = []
+        if y.shape[1] == 2:
+            span = float(np.ptp(np.concatenate([y, r]), axis=0).max())
+            curves += [(y, span), (r, span)]
+        else:
+            duration = max(float(np.ptp(t)), np.finfo(float).tiny)
+            for i in range(y.shape[1]):
+                height = float(np.ptp(np.concatenate([y[:, i], r[:, i]])))
+                scale = max(height, np.finfo(float).tiny) / duration
+                curves += [(np.column_stack([t * scale, path]), height) for path in
+                           (y[:, i], r[:, i])]
+        logarithm = np.log10(np.maximum(result.error, np.finfo(float).tiny))
+        height = float(np.ptp(logarithm))
+        scale = max(height, np.finfo(float).tiny) / max(float(np.ptp(t)), np.finfo(float).tiny)
+        curves.append((np.column_stack([t * scale, logarithm]), height))
+    return curves
+
+
 def drawn_samples(result):
-    """The indices of the samples of ``result`` that its trajectory figure draws.
+    """The indices of the samples of ``result`` that its figure draws.
 
     The first and the last sample, every whole second (the heading arrows), and along
-    the vehicle's and the reference's path one sample per 1/:data:`DRAWN` of the
-    figure's extent (at most 4·DRAWN per path): the rest lie within that distance of
-    the drawn polyline, below a pixel.
+    each drawn curve (the vehicle's and the reference's path, or each component against
+    time; the tracking error against time) one sample per 1/:data:`DRAWN` of the curve's
+    extent (at most 4·DRAWN per curve): the rest lie within that distance of the drawn
+    polyline, below a pixel.
     """
     from ..plotting import whole_seconds
 
     keep = np.zeros(len(result.t), dtype=bool)
     keep[[0, -1]] = True
     keep[whole_seconds(result.t)] = True
-    paths = [flat_output_path(result), result.r]
     with np.errstate(all="ignore"):
-        span = float(np.ptp(np.concatenate(paths), axis=0).max())
-        for path in paths:
+        for path, span in _curves(result):
             length = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
             step = max(span / DRAWN, length[-1] / (4 * DRAWN), np.finfo(float).tiny)
             cell = np.floor(length / step)
@@ -86,42 +110,86 @@ def plot_format(name):
     return suffix
 
 
-def check_plot(model):
-    """CommandLineError unless the figure can draw ``model``'s flat output (planar)."""
-    m = len(model.flat_output)
-    if m != 2:
-        raise CommandLineError(f"argument --plot: the figure draws a planar path; the "
-                               f"{model.name}'s flat output has {m} component"
-                               f"{'s' * (m != 1)}; leave out --plot (--csv has every sample)")
+def _draw_barriers(ax, barriers):
+    """The boundaries h(y) = 0 of the planar barriers of a run: a disc's circle, a
+    half-plane's line (dashed, grey)."""
+    from matplotlib.patches import Circle
+
+    from .. import plotting
+    from ..conditions.barriers import Disc, HalfPlane
+
+    style = {"color": plotting.GUIDE, "ls": "--", "lw": 1.0}
+    labelled = {"label": "barrier $h(y) = 0$"}
+    for barrier in barriers:
+        if isinstance(barrier, Disc):
+            ax.add_patch(Circle(barrier.centre, barrier.radius, fill=False, **style, **labelled))
+        elif isinstance(barrier, HalfPlane):
+            normal = np.asarray(barrier.normal)
+            point = -barrier.offset * normal / normal.dot(normal)
+            ax.axline(point, point + [-normal[1], normal[0]], **style, **labelled)
+        else:
+            continue
+        labelled = {}
+
+
+def _flat_output_panel(ax, result, drawn, title):
+    """The flat output against the reference: a vehicle's path with its heading
+    (:func:`flatnr.plotting.plot_trajectory`), a planar output's path, else each component
+    y_i(t) against r_i(t)."""
+    from .. import plotting
+
+    output = result.model.flat_output
+    unit = result.model.output_units or ("",) * len(output)
+    if len(output) == 2:
+        _draw_barriers(ax, result.barriers)
+    if {"px", "py", "theta"} <= set(result.z_names) and len(output) == 2:
+        plotting.plot_trajectory(ax, drawn, vehicle=result.model.name, title=title)
+        return
+    path = flat_output_path(drawn)
+    if len(output) == 2:
+        names = ", ".join(f"${sp.latex(c)}$" for c in output)
+        plotting.plot_reference(ax, drawn.r[:, 0], drawn.r[:, 1], label="reference $r(t)$")
+        plotting.plot_system(ax, path[:, 0], path[:, 1], label=f"{result.model.name} ({names})")
+        ax.plot(path[0, 0], path[0, 1], "o", color=plotting.START, ms=6, zorder=5,
+                label="start")
+        ax.set_aspect("equal", adjustable="datalim")
+        for axis, component, declared in ((ax.xaxis, output[0], unit[0]),
+                                          (ax.yaxis, output[1], unit[1])):
+            axis.set_label_text(f"${sp.latex(component)}$" + (f" [{declared}]" * bool(declared)))
+    else:
+        colors = plotting.sequence_colors(len(output))
+        for i, (component, color) in enumerate(zip(output, colors, strict=True)):
+            ax.plot(drawn.t, path[:, i], color=color, label=f"${sp.latex(component)}$")
+            ax.plot(drawn.t, drawn.r[:, i], color=color, ls="--", lw=1.0,
+                    label=f"$r_{{{i + 1}}}(t)$")
+        ax.set_xlabel("time $t$ [s]")
+        units = set(unit) - {""}
+        ax.set_ylabel("flat output $y(t)$, reference $r(t)$"
+                      + (f" [{units.pop()}]" if len(units) == 1 else ""))
+    ax.set_title(title)
 
 
 def plot_run(result, stream, format):
-    """Draw the trajectory into ``stream``: a vehicle's with its heading
-    (:func:`flatnr.plotting.plot_trajectory`), any other model's flat output path."""
+    """Draw ``result`` into ``stream`` in ``format``: beside each other, the flat output
+    against the reference (:func:`_flat_output_panel`) and the tracking error over time
+    (log scale where it is positive)."""
     plt = pyplot()
     from .. import plotting
 
-    fig, ax = plotting.figure(figsize=(6.0, 5.5))
+    fig, (left, right) = plotting.figure(1, 2, figsize=(11.0, 4.8), layout="constrained")
     title = (f"{result.model.name}, {result.reference.name}: α = {result.alpha:g}, "
              f"T = {result.T:g} s")
     drawn = _drawn(result)
     try:
-        if {"px", "py", "theta"} <= set(result.z_names):
-            plotting.plot_trajectory(ax, drawn, vehicle=result.model.name, title=title)
-        else:
-            path = flat_output_path(drawn)
-            names = ", ".join(f"${sp.latex(c)}$" for c in result.model.flat_output)
-            plotting.plot_reference(ax, drawn.r[:, 0], drawn.r[:, 1], label="reference $r(t)$")
-            plotting.plot_system(ax, path[:, 0], path[:, 1],
-                                 label=f"{result.model.name} ({names})")
-            ax.plot(path[0, 0], path[0, 1], "o", color=plotting.START, ms=6, zorder=5,
-                    label="start")
-            ax.set_aspect("equal", adjustable="datalim")
-            ax.set_xlabel(f"${sp.latex(result.model.flat_output[0])}$")
-            ax.set_ylabel(f"${sp.latex(result.model.flat_output[1])}$")
-            ax.set_title(title)
-        ax.legend(loc="best", fontsize=8.5)
+        _flat_output_panel(left, result, drawn, title)
+        left.legend(loc="best", fontsize=8.5)
+        right.plot(drawn.t, drawn.error, color=plotting.SYSTEM)
+        if (drawn.error > 0).any():
+            right.set_yscale("log")
+        unit = result.model.error_unit
+        right.set_xlabel("time $t$ [s]")
+        right.set_ylabel(r"tracking error $\|r(t) - y(t)\|$" + (f" [{unit}]" if unit else ""))
+        right.set_title("tracking error")
         fig.savefig(stream, format=format)
     finally:
         plt.close(fig)
-

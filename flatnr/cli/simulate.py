@@ -24,11 +24,11 @@ import numpy as np
 from .. import output
 from ..errors import ParameterError, TrajectoryError
 from ..paper.scenarios import MODELS, setting
-from ..simulation.run import METHODS, simulate
+from ..simulation.run import METHODS, _initial_state, simulate
 from ..system.controllers import CONTROLLERS
 from ..system.expressions import EXAMPLE, FUNCTIONS
-from ..system.references import REFERENCES, Reference
-from . import initial, plots
+from ..system.references import REFERENCES, Reference, get_reference
+from . import conditions, initial, plots
 from .csv_format import columns, format_csv
 from .errors import CommandLineError, parameter_message
 from .loading import load_model
@@ -86,6 +86,7 @@ def add_arguments(parser):
     parser.add_argument("--method", choices=METHODS, default=_DEFAULTS["method"].default,
                         help="integration scheme (default %(default)s)")
     initial.add_arguments(parser)
+    conditions.add_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--csv", metavar="FILE", help="write one row per step (no default)")
     parser.add_argument("--every", type=_every, metavar="N",
@@ -166,7 +167,8 @@ def _run_text(arguments, alpha, T, values, options):
     line += "".join(f" --{key} {value!r}" if options[key] == f"--{key}" else
                     f" --initial {key}={value!r}" for key, value in values.items())
     return (f"simulate {shlex.quote(arguments.model)} {shlex.quote(arguments.reference)} "
-            f"{line} --controller {arguments.controller} --method {arguments.method}")
+            f"{line} --controller {arguments.controller} --method {arguments.method}"
+            f"{conditions.text(arguments)}")
 
 
 def _numbers(model, arguments):
@@ -207,18 +209,25 @@ def main(arguments):
     reference = _reference(model, arguments)
     values, options = initial.initial_values(arguments)
     alpha, T = _numbers(model, arguments)
-    if "--plot" in paths:
-        plots.check_plot(model)
+    real = conditions.keywords(arguments)
+    options = initial.initial_options(model) | options | conditions.options(arguments)
+    if arguments.plant is not None or "limits" in real:
+        try:
+            z0 = _initial_state(model, get_reference(reference), values)
+        except ParameterError as error:
+            raise CommandLineError(parameter_message(error, options)) from None
+        conditions.check_start(model, z0, real.get("limits"))
+        if arguments.plant is not None:
+            real["plant"] = conditions.commonroad_plant(model, z0)
     run = _run_text(arguments, alpha, T, values, options)
     start = time.perf_counter()
     try:
         with np.errstate(all="ignore"):
             result = simulate(model, reference, alpha, T, dt=arguments.dt,
                               t_final=arguments.t_final, controller=arguments.controller,
-                              method=arguments.method, **values)
+                              method=arguments.method, **real, **values)
     except ParameterError as error:
-        raise CommandLineError(parameter_message(error, initial.initial_options(model)
-                                                 | options)) from None
+        raise CommandLineError(parameter_message(error, options)) from None
     except TrajectoryError as error:
         raise CommandLineError(f"{error}; the run: {run}") from None
     except MemoryError:
@@ -241,6 +250,8 @@ def main(arguments):
                                f"{result.t[index]:.6g} s, not a finite number (the numbers "
                                f"overflowed); the run: {run}")
     document = summary(result, arguments.t_final, wall_time)
+    if arguments.noise:
+        document["noise_seed"] = result.seed
     writers = {}
     if "--csv" in paths:
         csv = format_csv(table, arguments.every or 1)

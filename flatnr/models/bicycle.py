@@ -83,6 +83,7 @@ def declare(name, wheelbase, parameters):
                                                * _speed) / (_speed**6 + wheelbase**2 * _q**2),
         },
         parameters=parameters,
+        output_units=("m", "m"),
     )
 
 

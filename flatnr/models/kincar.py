@@ -29,5 +29,6 @@ model = FlatModel(
     dynamics=(v * sp.cos(theta), v * sp.sin(theta), v / l * sp.tan(delta)),
     flat_output=(x, y),
     parameters={l: (3.0, "m")},
+    output_units=("m", "m"),
 )
 """The kinematic car, wheelbase l = 3 m (python-control's ``kincar``)."""

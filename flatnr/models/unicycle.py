@@ -48,4 +48,5 @@ model = FlatModel(
         v: sp.sqrt(dy_1**2 + dy_2**2),
         omega: (ddy_2 * dy_1 - dy_2 * ddy_1) / (dy_1**2 + dy_2**2),
     },
+    output_units=("m", "m"),
 )

@@ -144,6 +144,19 @@ class Simulation:
     plant_state: np.ndarray = None
     barriers: tuple = ()
 
+    def __repr__(self):
+        """One line: the run's model, reference, controller, α, T, dt, horizon, samples and
+        its final and maximum tracking error (in the flat output's declared unit)."""
+        unit = f" {self.model.error_unit}" if self.model.error_unit else ""
+        try:
+            error = self.error
+            errors = f"final error {error[-1]:.3g}{unit}, max error {error.max():.3g}{unit}"
+        except TrajectoryError:
+            errors = "the tracking error is not finite"
+        return (f"<Simulation {self.model.name} tracking {self.reference.name}: "
+                f"{self.controller} controller, alpha={self.alpha:g}, T={self.T:g}, "
+                f"dt={self.dt:g}, t_final={self.t[-1]:g}, {len(self.t)} samples, {errors}>")
+
     @cached_property
     def barrier(self):
         """h(y(t)) of each barrier, shape (N, len(barriers)): >= 0 where it holds."""

@@ -106,6 +106,10 @@ class FlatModel:
         the error says where it stopped (give Φ by hand then). A declaration whose flat
         output is not flat, or whose orders of Φ of the inputs do not sum to n, is
         refused before any equation is solved.
+    output_units : sequence of str, optional
+        The unit of each component of the flat output (``("m", "m")`` for a position);
+        None (the default) when the model does not say. The command line prints the
+        tracking error with a unit only when all components share a declared one.
 
     Raises
     ------
@@ -127,7 +131,7 @@ class FlatModel:
     """
 
     def __init__(self, name, *, states, inputs, dynamics, flat_output, parametrisation=None,
-                 parameters=None, derivation_seconds=None):
+                 parameters=None, derivation_seconds=None, output_units=None):
         if not isinstance(name, str) or not name.strip():
             raise ParameterError("name", f"give the model a non-empty name, got {name!r}")
         self.name = name
@@ -136,6 +140,7 @@ class FlatModel:
         self.dynamics = _matrix("dynamics", dynamics, "state")
         self.flat_output = _matrix("flat_output", flat_output, "input")
         self.parameters = self._checked_parameters(parameters)
+        self.output_units = self._checked_units(output_units)
         self._check_symbols()
         self.parametrisation = self._checked_parametrisation(parametrisation, derivation_seconds)
         self._check_parametrisation_symbols()
@@ -161,6 +166,20 @@ class FlatModel:
                                                   f"\"m\"), got {entry!r}")
             checked[symbol] = (_parameter_value(symbol, entry[0]), entry[1])
         return checked
+
+    def _checked_units(self, units):
+        if units is None:
+            return None
+        if isinstance(units, str) or not hasattr(units, "__len__") \
+                or not all(isinstance(unit, str) for unit in units):
+            raise ParameterError("output_units", f"give one unit text per component of the "
+                                                 f"flat output, e.g. (\"m\", \"m\"), got "
+                                                 f"{units!r}")
+        if len(units) != len(self.flat_output):
+            raise ParameterError("output_units", f"give {len(self.flat_output)} units, one per "
+                                                 f"component of the flat output, got "
+                                                 f"{len(units)}")
+        return tuple(units)
 
     def _checked_parametrisation(self, parametrisation, derivation_seconds):
         if parametrisation is None:
@@ -371,6 +390,13 @@ class FlatModel:
                                                                key=lambda i: i[0].name))
         return f"{self.declaration_key}[{values}]"
 
+    @property
+    def error_unit(self):
+        """The unit of the tracking error ‖r - y‖: the one of :attr:`output_units` when
+        every component of the flat output declares it, else None (unitless or mixed)."""
+        units = set(self.output_units or ())
+        return units.pop() if len(units) == 1 else None
+
     def with_parameters(self, **values):
         """A copy of the model with other parameter values, by symbol name (e.g. ``l=3.0``).
 
@@ -392,7 +418,8 @@ class FlatModel:
         try:
             copy = FlatModel(self.name, states=self.states, inputs=self.inputs,
                              dynamics=self.dynamics, flat_output=self.flat_output,
-                             parametrisation=self.parametrisation, parameters=parameters)
+                             parametrisation=self.parametrisation, parameters=parameters,
+                             output_units=self.output_units)
             copy.own_controllers = dict(self.own_controllers)
             return copy
         except ParameterError as error:
@@ -442,7 +469,8 @@ class FlatModel:
                                              f"in z, r_i, alpha, T or the parameters")
         copy = FlatModel(self.name, states=self.states, inputs=self.inputs,
                          dynamics=self.dynamics, flat_output=self.flat_output,
-                         parametrisation=self.parametrisation, parameters=self.parameters)
+                         parametrisation=self.parametrisation, parameters=self.parameters,
+                         output_units=self.output_units)
         copy.own_controllers = dict(self.own_controllers, **{name: controls})
         return copy
 
