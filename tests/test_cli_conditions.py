@@ -17,9 +17,10 @@ import matplotlib.figure
 import numpy as np
 import pytest
 import sympy as sp
+from test_cli import assert_one_line_error, run
 
 import flatnr
-from flatnr import cli, commonroad, plants, progress
+from flatnr import commonroad, plants, progress
 from flatnr.cli import compare as compare_command
 from flatnr.cli import plots
 from flatnr.comparison import study
@@ -51,19 +52,6 @@ model = flatnr.FlatModel("space mass", states=(*p, *v), inputs=a, dynamics=(*v, 
                                           **dict(zip(a, ddy))})
 '''
 """A point mass in space: a flat output of three components, in metres."""
-
-
-def run(capsys, *argv):
-    status = cli.main(list(argv))
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def assert_one_line_error(status, out, err, *names):
-    assert (status, out) == (2, ""), err
-    assert err.startswith("flatnr: error: ") and err.count("\n") == 1, err
-    for name in names:
-        assert name in err, err
 
 
 def bicycle(**options):

@@ -14,7 +14,8 @@ contract of :mod:`flatnr.cli`:
 * on 0: nothing on stderr, a summary on stdout without "nan" or "inf", and the output
   files given (the last of a repeated option) written, nothing else.
 
-The same contract holds for a researcher's own model (``FILE.py:NAME`` in the example's
+The same contract holds for the real-condition options (:func:`condition_lists`), for a
+researcher's own model (``FILE.py:NAME`` in the example's
 directory, good and bad, or ``package.module:NAME``), an expression reference and
 ``--initial NAME=VALUE`` (:func:`own_model_lists`); the parser of expression references
 alone is fuzzed against sympy's own reading of the same text
@@ -174,9 +175,33 @@ def values(option):
         return INITIAL_ITEMS
     if option == "--every":
         return st.one_of(st.integers(-2, 3000).map(str), NUMBER_TEXT)
+    if option in CONDITION_VALUES:
+        return CONDITION_VALUES[option]
     return {"--alpha": numbers(1.0, 300.0), "--T": numbers(0.01, 1.5),
             "--dt": numbers(1e-4, 1e-2), "--t-final": numbers(1e-3, 0.5)}.get(
                 option, numbers(-30.0, 30.0))
+
+
+LIMIT_NAMES = st.sampled_from(["a", "omega_delta", "v", "delta", "omega", "px", "theta", "x",
+                               ""])
+BOUND = st.one_of(st.just(""), st.floats(-5.0, 5.0).map(repr), NUMBER_TEXT)
+CONDITION_VALUES = {
+    "--limit": st.one_of(st.tuples(LIMIT_NAMES, BOUND, BOUND)
+                         .map(lambda parts: f"{parts[0]}={parts[1]}:{parts[2]}"), GARBAGE),
+    "--noise": st.one_of(st.tuples(st.sampled_from(["px", "py", "theta", "v", "a", "q", ""]),
+                                   st.one_of(st.floats(0.0, 0.1).map(repr), NUMBER_TEXT))
+                         .map("=".join), GARBAGE),
+    "--seed": st.one_of(st.integers(-3, 2**33).map(str), NUMBER_TEXT),
+    "--delay": st.one_of(st.floats(0.0, 0.02).map(repr), NUMBER_TEXT),
+    "--disc": st.one_of(st.sampled_from(["30,30,1", "12,-4,1", "-12,-13,1", "1,2", "0,0,0",
+                                         "1e200,0,1", "nan,1,1", "1,2,3,4", "20,-10,0.5"]),
+                        GARBAGE),
+    "--half-plane": st.one_of(st.sampled_from(["0,1,10", "0,0,1", "0,1,-100", "1", "1,0,30",
+                                               "inf,0,1"]), GARBAGE),
+}
+"""Values of the real-condition options: names of inputs and states of some model (or of
+none), numbers in any notation, a few barriers (each a model of its own to derive, so few),
+and garbage."""
 
 
 @st.composite
@@ -223,6 +248,8 @@ def affordable(argv):
         return True
     steps = arguments.t_final / arguments.dt
     if 1e5 < steps < 1e11:
+        return False
+    if arguments.plant is not None and steps > 2000:
         return False
     if arguments.method == "accurate":
         initial = [getattr(arguments, key) or 0.0 for key in INITIAL]
@@ -343,6 +370,38 @@ def test_own_models_keep_the_contract(argv):
     check_contract(argv)
 
 
+@st.composite
+def condition_lists(draw):
+    """``simulate`` of a paper model on a 10 ms run with up to four real-condition options,
+    good and bad, sometimes with --csv and --plot."""
+    argv = ["simulate", draw(st.sampled_from(["bicycle", "unicycle"])),
+            draw(st.sampled_from(["sine", "spiral"])), "--t-final", "0.01"]
+    for _ in range(draw(st.integers(1, 4))):
+        option = draw(st.sampled_from([*CONDITION_VALUES, "--windup", "--plant"]))
+        value = draw(values(option))
+        argv += [f"{option}={value}"] if draw(st.integers(0, 9)) == 0 else [option, value]
+    if draw(st.integers(0, 3)) == 0:
+        argv += ["--csv", "@/run.csv", "--plot", draw(st.sampled_from(["@/run.png",
+                                                                       "@/missing/r.png"]))]
+    return argv
+
+
+@FUZZ
+@given(condition_lists())
+@example(["simulate", "bicycle", "sine", "--t-final", "0.01", "--limit", "a=-1:1", "--noise",
+          "px=0.01", "--seed", "1", "--delay", "0.002", "--disc", "30,30,1", "--csv",
+          "@/run.csv", "--plot", "@/run.png"])
+@example(["simulate", "bicycle", "sine", "--t-final", "0.01", "--plant", "commonroad",
+          "--limit", "omega_delta=-0.4:0.4"])
+@example(["simulate", "bicycle", "sine", "--t-final", "0.01", "--delay", "1e308"])
+@example(["simulate", "unicycle", "sine", "--t-final", "0.01", "--limit", "v=1e400:"])
+@example(["simulate", "bicycle", "sine", "--t-final", "0.01", "--limit", "v=2:5"])
+def test_condition_options_keep_the_contract(argv):
+    """Any real-condition options (limits, windup, noise and seed, delay, barriers, the
+    CommonRoad plant) with good and bad values: the contract of the module docstring."""
+    check_contract(argv)
+
+
 ATOMS = st.sampled_from(["t", "pi", "E", "2", "3", "0.5", "1e-3", "1_0", "x", "sin", "None",
                          "'t'", "()", "[t]", "t.real", "__import__", "open", "True"])
 """Leaves of an expression: the allowed names and numbers, and things to be refused."""
@@ -404,3 +463,5 @@ def test_models_cover_the_fuzzed_options():
         for component in model.chain.z:
             assert f"--{initial_keyword(component)}" in OPTIONS
     assert {"--alpha", "--T", "--dt", "--t-final", "--csv", "--plot", "--every"} <= set(OPTIONS)
+    assert {"--limit", "--windup", "--noise", "--seed", "--delay", "--disc", "--half-plane",
+            "--plant"} <= set(OPTIONS)

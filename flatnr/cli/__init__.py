@@ -6,10 +6,12 @@ One module per command, each with ``HELP``, ``DESCRIPTION``, ``add_arguments(par
 it, optionally writing the samples as CSV and the trajectory as a figure;
 :mod:`~flatnr.cli.figures` regenerates every paper figure; :mod:`~flatnr.cli.bench` runs
 :func:`flatnr.bench.run` and writes its table; :mod:`~flatnr.cli.cache` shows or clears
-:mod:`flatnr.cache`; :mod:`~flatnr.cli.compare` runs NR against the baselines. Beside them:
-:mod:`~flatnr.cli.loading` (MODEL as ``FILE.py:NAME``), :mod:`~flatnr.cli.initial` (the
-initial values), :mod:`~flatnr.cli.csv_format`, :mod:`~flatnr.cli.plots`,
-:mod:`~flatnr.cli.summary` and :mod:`~flatnr.cli.errors` (the one error line).
+:mod:`flatnr.cache`; :mod:`~flatnr.cli.compare` runs NR against the baselines. Beside them,
+the parts of ``simulate``: :mod:`~flatnr.cli.loading` (MODEL as ``FILE.py:NAME``),
+:mod:`~flatnr.cli.initial` (the initial values), :mod:`~flatnr.cli.conditions` (limits,
+noise, delay, barriers, the CommonRoad plant), :mod:`~flatnr.cli.csv_format`,
+:mod:`~flatnr.cli.plots` and :mod:`~flatnr.cli.report`; and :mod:`~flatnr.cli.errors` (the
+one error line).
 
 Every command keeps one contract: status 0 and its result on stdout; a bad argument or a
 failed run gives status 2, nothing on stdout and one line ``flatnr: error: ...`` on stderr
@@ -27,8 +29,8 @@ from .csv_format import columns, format_csv
 from .errors import CommandLineError, one_line
 from .loading import load_model
 from .plots import drawn_samples, flat_output_path
+from .report import summary
 from .simulate import parse_reference, write_files
-from .summary import summary
 
 COMMANDS = {"simulate": simulate, "figures": figures, "bench": bench, "cache": cache,
             "compare": compare}

@@ -79,9 +79,9 @@ def _numbers(count, example):
 def add_arguments(parser):
     """Add the real-condition options to ``parser`` (the ``simulate`` parser)."""
     group = parser.add_argument_group(
-        "real conditions", "limits, noise, delay, a barrier or another plant (flatnr.simulate's "
-                           "limits=, windup=, noise=, seed=, delay=, barriers=, plant=); they run "
-                           "by forward Euler only")
+        "real conditions", "limits, noise, delay, a barrier or another plant: flatnr.simulate's\n"
+                           "limits=, windup=, noise=, seed=, delay=, barriers=, plant= (by\n"
+                           "forward Euler only)")
     group.add_argument("--limit", type=limit_item, action="append", default=[],
                        metavar="NAME=LOW:HIGH",
                        help="clip an input or a state in the plant, e.g. a=-1:1 or v=:15 (an "

@@ -32,7 +32,7 @@ from . import conditions, initial, plots
 from .csv_format import columns, format_csv
 from .errors import CommandLineError, parameter_message
 from .loading import load_model
-from .summary import summary, text
+from .report import summary, text
 
 HELP = "run one closed loop of §V"
 DESCRIPTION = "Run one closed loop of §V and summarise it."

@@ -1,4 +1,4 @@
-"""The summary ``simulate`` prints: a JSON document (:func:`summary`) or a few lines
+"""The report ``simulate`` prints: a JSON document (:func:`summary`) or a few lines
 (:func:`text`)."""
 
 from ..system.references import REFERENCES
