@@ -70,6 +70,8 @@ def model_files(tmp_path):
      {"limits": {"a": (-1.0, 1.0), "omega_delta": (-0.1, 0.1)}, "windup": "clamp"}),
     (["--limit", "v=:1.2", "--limit", "delta=-0.01:"],
      {"limits": {"v": (None, 1.2), "delta": (-0.01, None)}}),
+    (["--limit", "p_x=-100:100", "--noise", "p_y=0.02", "--seed", "2"],
+     {"limits": {"p_x": (-100.0, 100.0)}, "noise": {"p_y": 0.02}, "seed": 2}),
     (["--noise", "px=0.01", "--noise", "theta=1e-3", "--seed", "7"],
      {"noise": {"px": 0.01, "theta": 1e-3}, "seed": 7}),
     (["--delay", "0.01"], {"delay": 0.01}),
@@ -89,8 +91,8 @@ def test_condition_options_are_simulates_keywords(capsys, argv, keywords):
                                                in expected.saturated.items()}
     if "seed" in keywords:
         assert document["noise_seed"] == keywords["seed"] == expected.seed
-    if "limits" in keywords:
-        assert sum(document["saturated_s"].values()) > 0
+    if "omega_delta" in keywords.get("limits", {}):
+        assert document["saturated_s"]["omega_delta"] > 0
 
 
 def test_noise_without_a_seed_prints_the_one_drawn(capsys):
@@ -125,9 +127,11 @@ def test_the_commonroad_plant(capsys):
     (["--limit", "a=2:-1"], ["argument --limit", "low < high"]),
     (["--limit", "a=1e400:"], ["argument --limit"]),
     (["--limit", "nope=0:1"], ["argument --limit", "'nope'", "omega_delta"]),
+    (["--limit", "omegadelta=-1:1", "--limit", "omega_delta=-2:2"],
+     ["argument --limit", "limited twice"]),
     (["--limit", "a=-1:1", "--limit", "a=-2:2"], ["argument --limit", "'a'", "twice"]),
-    (["--limit", "v=2:5"], ["argument --limit", "start v = 1", "[2, 5]"]),
-    (["--limit", "px=-1:1"], ["argument --limit", "start px = 12"]),
+    (["--limit", "v=2:5"], ["argument --v0", "starts at 1", "[2, 5]"]),
+    (["--limit", "p_x=-1:1", "--px0", "3"], ["argument --px0", "starts at 3"]),
     (["--windup", "clamp"], ["argument --windup", "only with --limit"]),
     (["--windup", "clip"], ["argument --windup", "'reinit'"]),
     (["--noise", "px"], ["argument --noise", "NAME=SIGMA"]),

@@ -16,7 +16,6 @@ import math
 
 from ..conditions import barriers, plants
 from ..errors import ParameterError
-from ..system.model import initial_keyword
 from .errors import CommandLineError, parameter_message
 
 PLANTS = ("commonroad",)
@@ -85,8 +84,8 @@ def add_arguments(parser):
     group.add_argument("--limit", type=limit_item, action="append", default=[],
                        metavar="NAME=LOW:HIGH",
                        help="clip an input or a state in the plant, e.g. a=-1:1 or v=:15 (an "
-                            "empty bound is none); names as flatnr.simulate's limits= "
-                            "(inputs by name, states like the initial values without 0); "
+                            "empty bound is none); a state or input by its name, with or "
+                            "without underscores (p_x or px); a state must start inside; "
                             "repeatable")
     group.add_argument("--windup", choices=plants.WINDUP, default="none",
                        help="the controller's integrators under --limit (default %(default)s)")
@@ -182,22 +181,6 @@ def text(arguments):
     words += [f"--half-plane {given}" for given, _ in arguments.half_plane]
     words += [f"--plant {arguments.plant}"] * (arguments.plant is not None)
     return "".join(f" {word}" for word in words)
-
-
-def check_start(model, z0, limits):
-    """CommandLineError naming ``--limit`` when the start z0 of the closed loop lies outside
-    the limits of one of its components (the plant would clip it at once); limits that are
-    no interval are left to flatnr.simulate to refuse."""
-    names = [initial_keyword(c)[:-1] for c in model.chain.z]
-    for name, (low, high) in (limits or {}).items():
-        if name not in names:
-            continue
-        value = z0[names.index(name)]
-        low, high = (-math.inf if low is None else low, math.inf if high is None else high)
-        if low < high and not low <= value <= high:
-            raise CommandLineError(f"argument --limit: the start {name} = {value:g} is outside "
-                                   f"its limits [{low:g}, {high:g}]; start inside them "
-                                   f"(--initial {name}0=...) or widen the limits")
 
 
 def commonroad_plant(model, z0):

@@ -211,14 +211,12 @@ def main(arguments):
     alpha, T = _numbers(model, arguments)
     real = conditions.keywords(arguments)
     options = initial.initial_options(model) | options | conditions.options(arguments)
-    if arguments.plant is not None or "limits" in real:
+    if arguments.plant is not None:
         try:
             z0 = _initial_state(model, get_reference(reference), values)
         except ParameterError as error:
             raise CommandLineError(parameter_message(error, options)) from None
-        conditions.check_start(model, z0, real.get("limits"))
-        if arguments.plant is not None:
-            real["plant"] = conditions.commonroad_plant(model, z0)
+        real["plant"] = conditions.commonroad_plant(model, z0)
     run = _run_text(arguments, alpha, T, values, options)
     start = time.perf_counter()
     try:

@@ -45,7 +45,7 @@ def trailer_speed_dynamics():
 
 model = FlatModel("unicycle with trailer", states=[x, y, theta, theta_1], inputs=[v_1, omega],
                   dynamics=trailer_speed_dynamics(), flat_output=FLAT_OUTPUT,
-                  parameters=PARAMETERS)
+                  parameters=PARAMETERS, output_units=("m", "m"))
 """Inputs: the trailer's speed v₁ [m/s] and the tractor's turn rate ω [rad/s]; flatnr
 derives Φ."""
 
