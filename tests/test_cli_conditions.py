@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import matplotlib.figure
+import matplotlib.patches
 import numpy as np
 import pytest
 import sympy as sp
@@ -275,6 +276,29 @@ def test_plot_of_a_vehicle_has_the_error_panel(capsys, tmp_path, drawn_figures):
     (t, error), = right
     np.testing.assert_array_equal(t, expected.t[index])
     np.testing.assert_allclose(error, expected.error[index], rtol=1e-12)
+
+
+def test_plot_draws_the_barriers(capsys, tmp_path, monkeypatch):
+    """--disc and --half-plane: the figure draws the disc's circle and the half-plane's
+    boundary line n·y + offset = 0 (two points on it)."""
+    drawn = []
+    real = matplotlib.figure.Figure.savefig
+
+    def savefig(figure, *args, **kwargs):
+        drawn.append(figure.axes[0])
+        return real(figure, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    status, _, err = run(capsys, "simulate", "bicycle", "sine", "--t-final", TINY, "--disc",
+                         "30,30,1.5", "--half-plane", "1,1,20", "--plot", str(tmp_path / "r.png"))
+    assert (status, err) == (0, "")
+    (ax,) = drawn
+    (circle,) = [patch for patch in ax.patches if isinstance(patch, matplotlib.patches.Circle)]
+    assert tuple(circle.center) == (30.0, 30.0) and circle.radius == 1.5
+    (line,) = [line for line in ax.lines if type(line).__name__ == "AxLine"]
+    points = np.array([line.get_xy1(), line.get_xy2()])
+    assert np.hypot(*np.diff(points, axis=0)[0]) > 0
+    np.testing.assert_allclose(points[:, 0] + points[:, 1] + 20, 0.0, atol=1e-12)
 
 
 def test_simulation_repr_is_short():
