@@ -47,7 +47,7 @@ FLAT_OUTPUT = [x - EPSILON * sp.sin(theta), y + EPSILON * sp.cos(theta)]
 
 model = FlatModel("planar quadrotor", states=[x, y, theta, xdot, ydot, thetadot],
                   inputs=[F_1, f], dynamics=dynamics(m * (f + EPSILON * thetadot**2)),
-                  flat_output=FLAT_OUTPUT, parameters=PARAMETERS)
+                  flat_output=FLAT_OUTPUT, parameters=PARAMETERS, output_units=("m", "m"))
 """Inputs F₁ [N] and f = F₂/m - ε θ̇² [m/s²]; flatnr derives Φ."""
 
 
