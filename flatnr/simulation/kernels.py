@@ -337,7 +337,7 @@ def _real_source(model, plant):
         unpack_q=_unpack("q", "plant_parameters", len(q)),
         r_ahead_n=", ".join(f"r_ahead[n, {j}]" for j in range(model.chain.m)),
         buffer_in="; ".join(f"buffer[slot, {k}] = {name}" for k, name in enumerate(u)),
-        buffer_out=", ".join(f"buffer[read, {k}]" for k in range(inputs)),
+        buffer_out="".join(f"buffer[read, {k}], " for k in range(inputs)),
         clip_v="".join(clip(name, k, True) for k, name in enumerate(received)),
         store_v="; ".join(f"applied[n, {k}] = {name}" for k, name in enumerate(received)),
         extension_m=(f"        {', '.join(e)}, = extension({', '.join(m)}, {fields['c']}"
