@@ -5,6 +5,7 @@
 """
 
 import math
+import numbers
 
 import numpy as np
 
@@ -41,12 +42,22 @@ class TrajectoryError(ArithmeticError):
         self.state = state
 
 
+def is_real(value):
+    """Whether ``value`` is one real number: a Python, numpy or sympy int or float (a
+    0-d numpy array of one too), not a boolean, a complex number or a sequence."""
+    if isinstance(value, bool | np.bool_):
+        return False
+    if isinstance(value, np.ndarray):
+        return value.ndim == 0 and value.dtype.kind in "iuf"
+    return isinstance(value, numbers.Real)
+
+
 def require_number(name, value, fix, *, positive=True):
     """``value`` as a float; ParameterError naming ``name`` when it is not a finite real
-    number (or not > 0 with ``positive``). Booleans are refused: ``True`` is not 1 here."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
-        if not (isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"):
-            raise ParameterError(name, f"must be a real number, got {value!r} ({fix})")
+    number (:func:`is_real`; or not > 0 with ``positive``). Booleans are refused: ``True``
+    is not 1 here."""
+    if not is_real(value):
+        raise ParameterError(name, f"must be a real number, got {value!r} ({fix})")
     try:
         number = float(value)
     except OverflowError:

@@ -42,7 +42,7 @@ import math
 import numpy as np
 import sympy as sp
 
-from ..errors import ParameterError, require_number
+from ..errors import ParameterError, is_real, require_number
 from ..symbols import T, alpha, chain_derivative, flat_output_derivatives, reference_ahead
 
 DEFAULT_GAIN = 1.0
@@ -54,7 +54,7 @@ SUFFIX = "+barrier"
 def _gains(gains):
     if gains is None:
         return None
-    if isinstance(gains, int | float | np.number) and not isinstance(gains, bool | np.bool_):
+    if is_real(gains):
         return (require_number("gains", gains, "give positive gains γ_i [1/s]"),)
     if isinstance(gains, str) or not hasattr(gains, "__len__") or len(gains) == 0:
         raise ParameterError("gains", f"give a positive number or a sequence of k+2 positive "
@@ -236,7 +236,7 @@ def _vector(name, value, what, finite):
     """``value`` as a non-empty tuple of finite floats, else ParameterError naming ``name``
     (``what`` says what to give, ``finite`` what a bad component needs)."""
     if isinstance(value, str | dict | set | frozenset) or not hasattr(value, "__len__") \
-            or len(value) == 0:
+            or (isinstance(value, np.ndarray) and value.ndim != 1) or len(value) == 0:
         raise ParameterError(name, f"give {what}, got {value!r}")
     return tuple(require_number(f"{name}[{i}]", c, finite, positive=False)
                  for i, c in enumerate(value))

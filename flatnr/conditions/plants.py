@@ -32,13 +32,14 @@ No maintained library runs an NR controller under these conditions in a compiled
 this module and :func:`flatnr.kernels.real` are written by hand.
 """
 
+import inspect
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
 
-from ..errors import ParameterError, require_number
+from ..errors import ParameterError, is_real, require_number
 from ..system.model import FlatModel
 from ..system.names import find, initial_keyword
 
@@ -46,6 +47,8 @@ WINDUP = ("none", "clamp", "reinit")
 """The anti-windup rules of the controller's integrators (see the module docstring)."""
 SEED_LIMIT = 2**32
 """Seeds are whole numbers in [0, SEED_LIMIT) (numba's generator takes 32 bits)."""
+CALLS = {"dynamics": "f(t, x, u)", "measure": "measure(x)", "actuate": "actuate(u)"}
+"""How :func:`python_loop` calls the functions of a :class:`Plant`."""
 
 
 @dataclass(frozen=True)
@@ -84,9 +87,19 @@ class Plant:
                 raise ParameterError(name, f"give a function, got {value!r}")
         if self.dynamics is None:
             raise ParameterError("dynamics", "give f(t, x, u) -> dx/dt")
+        for name, call in CALLS.items():
+            function = getattr(self, name)
+            try:
+                if function is not None:
+                    inspect.signature(function).bind(*range(call.count(",") + 1))
+            except ValueError:
+                continue
+            except TypeError:
+                raise ParameterError(name, f"is called as {call}; give a function of those "
+                                           f"arguments") from None
         try:
             x0 = np.atleast_1d(np.asarray(self.x0, dtype=float))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             x0 = np.full((1, 1), math.nan)
         if x0.ndim != 1 or not np.all(np.isfinite(x0)):
             raise ParameterError("x0", f"give a finite 1-D initial state, got {self.x0!r}")
@@ -130,7 +143,7 @@ def _pair(name, value):
                  math.inf if value[1] is None else value[1])
     not_numbers = f"the limits of {name!r} must be numbers (or None for no bound), got {value!r}"
     for bound in (low, high):
-        if isinstance(bound, bool) or not isinstance(bound, int | float | np.number):
+        if not is_real(bound):
             raise ParameterError("limits", not_numbers)
         try:
             number = float(bound)
@@ -264,6 +277,22 @@ def saturated_seconds(conditions, counts, dt):
     return {name: counts[..., index] * dt for name, index in conditions.limited.items()}
 
 
+def _called(plant, name, function, time, *arguments):
+    """``function(*arguments)`` of ``plant`` as a 1-D float array; ParameterError naming
+    ``name`` when it raises or returns anything else (the message says when, ``time``)."""
+    try:
+        value = np.asarray(function(*arguments), dtype=float)
+    except Exception as error:
+        first_line = str(error).partition("\n")[0]
+        raise ParameterError(name, f"{CALLS[name]} of {plant.name!r} raised "
+                                   f"{type(error).__name__}: {first_line} at t = {time:g} s; "
+                                   f"fix the function") from error
+    if value.ndim != 1:
+        raise ParameterError(name, f"{CALLS[name]} of {plant.name!r} must return a 1-D array, "
+                                   f"got {value.tolist()!r} at t = {time:g} s")
+    return value
+
+
 def python_loop(model, controller, conditions, z0, r_ahead, alpha, T, dt, seed):
     """The loop of the module docstring on a :class:`Plant`, in plain Python.
 
@@ -290,15 +319,22 @@ def python_loop(model, controller, conditions, z0, r_ahead, alpha, T, dt, seed):
                  for c in model.chain.z[rows:]]
     previous, crossings = parts["singular"](*z0, *p), []
     for n in range(steps + 1):
-        true = [float(value) for value in np.asarray(measure(x), dtype=float)]
+        true = _called(plant, "measure", measure, n * dt, x)
         if len(true) != rows:
             raise ParameterError("measure", f"must return the {model.name}'s {rows} states, "
                                             f"got {len(true)} values")
         seen = list(true)
         for i in noisy:
             seen[i] += conditions.sigma[i] * rng.standard_normal()
-        controls = parts["controls"](*seen, *e, *r_ahead[n], alpha, T, *p)
-        history.append(parts["inputs"](*seen, *e, *controls, *p))
+        with np.errstate(all="ignore"):
+            controls = parts["controls"](*seen, *e, *r_ahead[n], alpha, T, *p)
+            history.append(parts["inputs"](*seen, *e, *controls, *p))
+        if not all(map(math.isfinite, history[-1])):
+            if n == 0:
+                raise ParameterError("x0", f"the controller's inputs are not finite at the "
+                                           f"plant's start x0 = {plant.x0.tolist()}; start "
+                                           f"where the controller is defined")
+            return 2, n, samples[:n], applied[:n], states[:n], counts, crossings
         received = list(history[max(n - conditions.delay, 0)])
         for k, value in enumerate(received):
             clipped = min(max(value, low[k]), high[k])
@@ -309,15 +345,11 @@ def python_loop(model, controller, conditions, z0, r_ahead, alpha, T, dt, seed):
             break
         rates = parts["extension"](*seen, *e, *controls, *p)
         with np.errstate(all="ignore"):
-            returned = plant.dynamics(n * dt, x, np.asarray(actuate(np.array(received)),
-                                                             dtype=float))
-            try:
-                rate = np.asarray(returned, dtype=float)
-            except (TypeError, ValueError):
-                rate = None
-            if returned is None or rate is None or rate.shape != x.shape:
+            actuated = _called(plant, "actuate", actuate, n * dt, np.array(received))
+            rate = _called(plant, "dynamics", plant.dynamics, n * dt, n * dt, x, actuated)
+            if rate.shape != x.shape:
                 raise ParameterError("dynamics", f"f(t, x, u) must return dx/dt of the "
-                                                 f"plant's shape {x.shape}, got {returned!r}")
+                                                 f"plant's shape {x.shape}, got {rate.tolist()}")
             x = x + dt * rate
         for j, k in enumerate(extension):
             value = e[j] + dt * rates[j]
@@ -326,7 +358,7 @@ def python_loop(model, controller, conditions, z0, r_ahead, alpha, T, dt, seed):
             elif k is not None and conditions.windup == 2:
                 value = received[k] + dt * rates[j]
             e[j] = value
-        following = [*np.asarray(measure(x), dtype=float), *e]
+        following = [*_called(plant, "measure", measure, (n + 1) * dt, x), *e]
         if not (np.all(np.isfinite(x)) and all(map(math.isfinite, following))):
             return 2, n + 1, samples[:n + 1], applied[:n + 1], states[:n + 1], counts, crossings
         product = parts["singular"](*following, *p)

@@ -29,12 +29,14 @@ from ..errors import ParameterError, TrajectoryError, require_count, require_num
 from ..system.model import FlatModel, _parameter_value
 from ..system.names import canonical_initial, initial_keyword
 from ..system.references import Reference
-from .run import _initial_state, arguments, simulate
+from .run import _initial_state, arguments, available_memory, simulate
 
 CHUNKS = 16
 """Without ``chunk``, the runs are split into about this many chunks."""
 METRICS = ("final_error", "max_error", "rms_error", "diverged", "failure_time", "failure")
 """The columns of :func:`flatnr.monte_carlo`'s table after the drawn values."""
+RUN_BYTES = 4096
+"""A generous bound on the memory [bytes] of one run's draws, work item and table row."""
 PLANT_PREFIX = "plant_"
 """The columns of the plant's drawn parameters are this prefix and the parameter's name."""
 _REBUILT = {}
@@ -345,6 +347,11 @@ def monte_carlo(model, reference, *, alpha, T, runs, seed, parameters=None, init
     model, reference, (alpha,), (T,), dt, t_final = arguments(model, reference, alpha, T, dt,
                                                               t_final, controller)
     runs = require_count("runs", runs, "the number of draws")
+    if runs * RUN_BYTES > available_memory():
+        raise ParameterError("runs", f"{runs:.3g} runs would need {runs * RUN_BYTES / 2**30:.3g} "
+                                     f"GiB for their draws and rows (at most "
+                                     f"{available_memory() / 2**30:.3g} GiB here); give fewer "
+                                     f"runs, or split the study")
     seed = require_count("seed", seed, "the seed of numpy.random.default_rng", minimum=0)
     after = t_final / 5 if after is None else require_number(
         "after", after, "the start of the error window [s]", positive=False)

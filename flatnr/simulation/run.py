@@ -270,6 +270,15 @@ def _initial_state(model, reference, initial):
     return z0
 
 
+def available_memory():
+    """The memory [bytes] one call may fill: :data:`MEMORY_FRACTION` of what is free."""
+    try:
+        available = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        available = 8 * 2**30
+    return MEMORY_FRACTION * available
+
+
 def _steps(t_final, dt, width):
     """The number of steps; ParameterError when there is none or the samples would not fit."""
     steps = round(t_final / dt)
@@ -277,15 +286,11 @@ def _steps(t_final, dt, width):
         raise ParameterError("t_final", f"t_final = {t_final:g} s is shorter than one step "
                                         f"dt = {dt:g} s; give t_final >= dt")
     needed = (steps + 1) * (width + 1) * 8.0
-    try:
-        available = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError):
-        available = 8 * 2**30
-    if needed > MEMORY_FRACTION * available:
+    if needed > available_memory():
         raise ParameterError("t_final, dt", f"t_final / dt = {steps:.3g} steps would need "
                                             f"{needed / 2**30:.3g} GiB of memory for the "
                                             f"samples (at most "
-                                            f"{MEMORY_FRACTION * available / 2**30:.3g} GiB "
+                                            f"{available_memory() / 2**30:.3g} GiB "
                                             f"here); increase dt or reduce t_final")
     return steps
 

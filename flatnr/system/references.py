@@ -27,6 +27,10 @@ class Reference:
         self._derivatives = derivatives
         self._position = position
         if start is not None:
+            if isinstance(start, str) or not hasattr(start, "__len__") \
+                    or (isinstance(start, np.ndarray) and start.ndim != 1):
+                raise ParameterError("start", f"give the {m} coordinates of the initial flat "
+                                              f"output as a sequence, got {start!r}")
             start = tuple(require_number(f"start[{i}]", c, "give finite coordinates",
                                          positive=False) for i, c in enumerate(start))
             if len(start) != m:

@@ -38,6 +38,9 @@ from .linear import LinearNR, alpha_threshold, trivial_system
 
 CHANNELS = ("input", "rate")
 """Where the delay acts: on the plant's input u = ν, or on the law's output u̇ = ν̇."""
+HIGHEST_STABLE_ORDER = 3
+"""Chains of a higher order k are Hurwitz for no α (:func:`flatnr.alpha_threshold` is inf),
+so they have no delay margin; refused before any Routh table is built."""
 ROOT_TOLERANCE = 1e-9
 """Relative imaginary part below which a root ω² of ‖P(iω)‖² = ‖Q(iω)‖² counts as real."""
 
@@ -155,10 +158,11 @@ def delay_margin(k, alpha, T, channel="input"):
         :func:`flatnr.alpha_threshold`, or k >= 4).
     """
     k, alpha, T = _arguments(k, alpha, T, channel)
-    threshold = alpha_threshold(k, T)
+    threshold = math.inf if k > HIGHEST_STABLE_ORDER else alpha_threshold(k, T)
     if math.isinf(threshold):
         raise ParameterError("k", f"the chain of order k = {k} is not stable without delay for "
-                                  f"any alpha (§III-A); there is no delay margin; use k <= 3")
+                                  f"any alpha (§III-A); there is no delay margin; use k <= "
+                                  f"{HIGHEST_STABLE_ORDER}")
     if not alpha > threshold:
         raise ParameterError("alpha", f"the chain of order k = {k} is not stable without delay "
                                       f"at alpha = {alpha:g} (it is for alpha > {threshold:g} "
