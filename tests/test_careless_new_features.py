@@ -192,3 +192,21 @@ def test_careless_plant_functions(dynamics, measure, actuate):
         return
     assert np.all(np.isfinite(run.z)) and np.all(np.isfinite(run.applied))
     assert np.all(np.isfinite(run.plant_state))
+
+
+@settings(max_examples=6, deadline=None)
+@given(start=st.sampled_from([1e160, 1e200, 1e300, -1e300, 3.0]))
+@example(start=1e160)
+@example(start=1e300)
+def test_huge_errors_are_reported_not_overflowed(start):
+    """A far start: the batch's and the Monte-Carlo study's errors equal the run's own
+    ‖r - y‖ (they were inf: a squared distance overflows at 1e154)."""
+    run = drag(x0=start)
+    summary = flatnr.simulate_batch(DRAG, LINE, alpha=[5.0], T=0.5, dt=DT, t_final=HORIZON,
+                                    after=0.0, v0=1.0, x0=[start])
+    assert_allclose(summary.final_error, [run.error[-1]], rtol=1e-9)
+    assert_allclose(summary.max_error, [run.error.max()], rtol=1e-9)
+    table = flatnr.monte_carlo(DRAG, LINE, alpha=5.0, T=0.5, dt=DT, t_final=HORIZON, runs=1,
+                               seed=0, after=0.0, v0=1.0, initial={"x0": (start, start)})
+    exact = np.sqrt(np.mean(run.error.astype(np.longdouble) ** 2))
+    assert_allclose(table["rms_error"], [float(exact)], rtol=1e-9)

@@ -43,11 +43,11 @@ from numba import njit, prange
 
 _ACCEPT = '''        if not ({y_finite}):
             {save_last}
-            return 2, n + 1, found, math.sqrt(error), math.sqrt(worst)
+            return 2, n + 1, found, error, worst if worst >= 0 else math.nan
         product = singular({y}{p})
         if not abs(product) >= tolerance:
             {save_last}
-            return 3, n + 1, found, math.sqrt(error), math.sqrt(worst)
+            return 3, n + 1, found, error, worst if worst >= 0 else math.nan
         {z} = {y}
         if product * previous < 0:
             if found < crossings.shape[0]:
@@ -93,7 +93,7 @@ def euler(z, {ahead}, r, start, alpha, T, dt, tolerance, parameters, samples, cr
             error = {error_n}
             if n + 1 >= start and error > worst:
                 worst = error
-    return 0, steps, found, math.sqrt(error), math.sqrt(worst)
+    return 0, steps, found, error, worst if worst >= 0 else math.nan
 '''
 
 _REAL = '''
@@ -147,7 +147,7 @@ def real(z, r_ahead, r, start, alpha, T, dt, tolerance, parameters, plant_parame
             break
         {dx}, = plant({x}, {v}{q})
 {extension_m}        {y} = {z_plus_d}
-{clip_y}{windup}{accept}    return 0, steps, found, math.sqrt(error), math.sqrt(worst)
+{clip_y}{windup}{accept}    return 0, steps, found, error, worst if worst >= 0 else math.nan
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
@@ -260,8 +260,12 @@ def _common(model):
     flat = [f"({sp.pycode(h.xreplace(names))})" for h in model.flat_output]
 
     def error(row):
-        return " + ".join(f"(r[{row}, {j}] - {h}) * (r[{row}, {j}] - {h})"
-                          for j, h in enumerate(flat))
+        """‖r - y‖ at ``row``, by hypot (a squared sum would overflow at 1e154)."""
+        terms = [f"(r[{row}, {j}] - {h})" for j, h in enumerate(flat)]
+        norm = f"abs({terms[0]})"
+        for term in terms[1:]:
+            norm = f"math.hypot({norm}, {term})"
+        return norm
 
     def store(row):
         return "; ".join(f"samples[{row}, {i}] = {name}" for i, name in enumerate(z))

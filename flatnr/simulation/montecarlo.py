@@ -227,10 +227,14 @@ def _draw_bounds(model, reference, parameters, initial, options):
 
 
 def _metrics(simulation, after):
-    """Final, maximum and RMS tracking error over [``after``, t_final] of a finished run."""
+    """Final, maximum and RMS tracking error over [``after``, t_final] of a finished run (the
+    RMS scaled by the maximum, so that it does not overflow where the maximum does not)."""
     error = simulation.error
     late = error[int(np.searchsorted(simulation.t, after)):]
-    return float(error[-1]), float(late.max()), float(np.sqrt(np.mean(late * late)))
+    largest = float(late.max())
+    if not largest > 0:
+        return float(error[-1]), largest, largest
+    return float(error[-1]), largest, largest * float(np.sqrt(np.mean((late / largest) ** 2)))
 
 
 def _run_chunk(model, reference, chunk, alpha, T, dt, t_final, controller, after, options):
