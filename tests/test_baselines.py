@@ -82,27 +82,56 @@ def test_flat_reference_matches_the_circle_closed_forms():
     np.testing.assert_allclose(inputs, 0.0, atol=1e-12)
 
 
+def bicycle_field(x, u):
+    """The bicycle's ẋ = f(x, u) by hand (wheelbase 2 m)."""
+    return np.array([x[3] * math.cos(x[2]), x[3] * math.sin(x[2]),
+                     x[3] / 2.0 * math.tan(x[4]), u[0], u[1]])
+
+
+def discretised(x_r, u_r):
+    """python-control's zero-order hold (dt = 0.02 s) of the finite-difference Jacobians of
+    :func:`bicycle_field` at (x_r, u_r)."""
+    h = 1e-6
+    A = np.column_stack([(bicycle_field(x_r + h * e, u_r) - bicycle_field(x_r - h * e, u_r))
+                         / (2 * h) for e in np.eye(5)])
+    B = np.column_stack([(bicycle_field(x_r, u_r + h * e) - bicycle_field(x_r, u_r - h * e))
+                         / (2 * h) for e in np.eye(2)])
+    discrete = control.c2d(control.ss(A, B, np.eye(5), 0), 0.02, method="zoh")
+    return discrete.A, discrete.B
+
+
 def test_lqr_linearisation_and_gain_against_finite_differences_and_c2d():
+    """The linearisation against finite differences and python-control's c2d; the gain
+    against a backward Riccati recursion written here over those discretisations for 5 s
+    ahead, started from P = Q (the recursion forgets its start: the gain is the
+    time-varying one)."""
     model = flatnr.bicycle.model
     reference = tracking_tasks.figure_eight(0.3)
     controller = LQR(model, reference, dt=0.02)
     x_r, u_r, A_d, B_d = controller.linearisation(3.0)
+    A, B = discretised(x_r, u_r)
+    np.testing.assert_allclose(A_d, A, atol=1e-7)
+    np.testing.assert_allclose(B_d, B, atol=1e-7)
+    flat = FlatReference(model, reference)
+    P, Q, R = controller.Q, controller.Q, controller.R
+    for k in range(250, -1, -1):
+        A, B = discretised(*flat.at(3.0 + 0.02 * k))
+        K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+        P = Q + A.T @ P @ (A - B @ K)
+    gain, _, _ = controller.gain(3.0)
+    np.testing.assert_allclose(gain, K, rtol=1e-6, atol=1e-6)
+    frozen, _, _ = control.dlqr(A, B, Q, R)
+    assert np.abs(gain - frozen).max() > 1e-3 * np.abs(frozen).max()
 
-    def f(x, u):
-        return np.array([x[3] * math.cos(x[2]), x[3] * math.sin(x[2]),
-                         x[3] / 2.0 * math.tan(x[4]), u[0], u[1]])
 
-    h = 1e-6
-    A = np.column_stack([(f(x_r + h * e, u_r) - f(x_r - h * e, u_r)) / (2 * h)
-                         for e in np.eye(5)])
-    B = np.column_stack([(f(x_r, u_r + h * e) - f(x_r, u_r - h * e)) / (2 * h)
-                         for e in np.eye(2)])
-    discrete = control.c2d(control.ss(A, B, np.eye(5), 0), 0.02, method="zoh")
-    np.testing.assert_allclose(A_d, discrete.A, atol=1e-7)
-    np.testing.assert_allclose(B_d, discrete.B, atol=1e-7)
-    K, _, _ = controller.gain(3.0)
-    expected, _, _ = control.dlqr(discrete.A, discrete.B, controller.Q, controller.R)
-    np.testing.assert_allclose(K, expected, rtol=1e-5, atol=1e-7)
+def test_lqr_on_a_line_is_the_stationary_lqr():
+    """Along a straight line the linearisation does not change: the time-varying gain is
+    python-control's dlqr of it."""
+    reference = flatnr.Reference.from_expressions([5 * flatnr.t, sp.Integer(0)], name="line")
+    controller = LQR(flatnr.bicycle.model, reference, dt=0.02)
+    gain, x_r, u_r = controller.gain(1.0)
+    expected, _, _ = control.dlqr(*discretised(x_r, u_r), controller.Q, controller.R)
+    np.testing.assert_allclose(gain, expected, rtol=1e-5, atol=1e-7)
 
 
 def test_registry_knows_every_controller_and_refuses_others():

@@ -100,6 +100,24 @@ def test_metrics_against_a_hand_made_run():
     assert p99 == pytest.approx(197.01)
 
 
+def test_solver_failures_are_counted_and_marked():
+    """A run with 2 of 100 solves at the iteration limit and 1 inaccurate is marked (3 % >
+    1 %) in its counts and in the table; one with a single failure in 200 is not."""
+    result = comparison.run(Constant([0.0, 0.0]), line_task(duration=0.1))
+    result.outcomes = {"solved": 97, "inaccurate": 1, "iteration_limit": 2, "infeasible": 0,
+                       "failed": 0}
+    counts = comparison.solver_counts(result)
+    assert counts == {"solves": 100, "iteration_limit": 2, "inaccurate": 1, "infeasible": 0,
+                      "solver_errors": 0, "failed_solves": 0.03, "solver_failed": True}
+    row = {"task": "line", "controller": "constant", "limits": False,
+           **comparison.metrics(result), "step_us_mean": 1.0, "step_us_p99": 1.0,
+           "failure": None, **counts}
+    assert "SOLVER FAILED in 3% of 100 solves (2 at the iteration limit, 1 inaccurate" in \
+        comparison.table([row])
+    result.outcomes = {"solved": 199, "inaccurate": 1}
+    assert not comparison.solver_counts(result)["solver_failed"]
+
+
 def test_a_diverging_run_scores_infinite_errors():
     result = comparison.run(Constant([1e9, 0.0]), line_task())
     assert result.failure is not None and "diverged" in result.failure
@@ -146,7 +164,9 @@ def test_compare_json_rows_have_the_fields():
         ("pure-pursuit", False), ("pure-pursuit", True), ("stanley", False), ("stanley", True)]
     for row in rows:
         assert {"task", "controller", "limits", "rms_error", "max_error", "step_us_mean",
-                "step_us_p99"} <= set(row)
+                "step_us_p99", "solves", "iteration_limit", "inaccurate", "infeasible",
+                "failed_solves", "solver_failed"} <= set(row)
+        assert row["solves"] == 0 and row["failed_solves"] is None
         assert row["task"] == "lane-change"
         assert 0 <= row["rms_error"] <= row["max_error"] < 0.5
         assert row["step_us_mean"] > 0 and row["step_us_p99"] > 0

@@ -15,6 +15,7 @@ from flatnr.baselines.mpc import MPC, exponential
 from flatnr.baselines.nmpc import NMPC
 
 import flatnr
+from flatnr import comparison
 
 MODEL = flatnr.bicycle.model
 WHEELBASE = 2.0
@@ -22,8 +23,9 @@ SPEED, RADIUS = 5.0, 10.0
 DT, SUBSTEP = 0.02, 1e-3
 LIMITS = {"a": (-3.0, 3.0), "omega_delta": (-1.0, 1.0), "delta": (-0.5, 0.5)}
 TRACKING_BOUND = 0.01
-"""Largest position error [m] allowed over the last 2 s of an 8 s run from 1 m off
-(about 0.003 m measured for both; the same loop with the feedback's sign flipped diverges)."""
+"""Largest position error [m] allowed over the last second of a 5 s run from 1 m off
+(below 0.001 m measured for both; the same loop with the feedback's sign flipped
+diverges)."""
 
 LINE = flatnr.Reference.from_expressions([SPEED * flatnr.t, 0 * flatnr.t], name="line")
 CIRCLE = flatnr.Reference.from_expressions(
@@ -49,14 +51,17 @@ FIELD = MODEL.numeric.field()
 
 def plant_step(state, inputs):
     """The plant over one control period: forward Euler at 1e-3 s of the extended field
-    ż = F(z, u̇_d) with z = (state, a) and u̇_d = (ω_δ, ȧ = 0): inputs held."""
-    z = np.append(state, inputs[0])
+    ż = F(z, u̇_d) with z = (state, a) and u̇_d = (ω_δ, ȧ = 0): inputs held (the field for
+    scalars, which tests/test_comparison.py holds against ``FIELD``)."""
+    field = comparison.plant_field(MODEL)
+    z = [*state, inputs[0]]
     for _ in range(round(DT / SUBSTEP)):
-        z = z + SUBSTEP * FIELD(*z, inputs[1], 0.0)
-    return z[:5]
+        z = [value + SUBSTEP * rate for value, rate in zip(z, field(*z, inputs[1], 0.0),
+                                                          strict=True)]
+    return np.array(z[:5])
 
 
-def run(controller, reference, state, duration=8.0):
+def run(controller, reference, state, duration=5.0):
     """Position errors |r - p| [m] after each control period, and the applied inputs and
     states."""
     state = np.array(state, dtype=float)
@@ -73,7 +78,7 @@ def run(controller, reference, state, duration=8.0):
 
 def check_tracking(controller, reference, state):
     errors, inputs, states = run(controller, reference, state)
-    assert errors[-round(2.0 / DT):].max() < TRACKING_BOUND
+    assert errors[-round(1.0 / DT):].max() < TRACKING_BOUND
     for column, name in enumerate(("a", "omega_delta")):
         low, high = LIMITS[name]
         assert np.all((low <= inputs[:, column]) & (inputs[:, column] <= high))
@@ -270,3 +275,44 @@ def test_a_bad_state_is_refused():
     controller = MPC(MODEL, CIRCLE)
     with pytest.raises(flatnr.ParameterError, match="state"):
         controller.step([0.0, 0.0, 0.0], 0.0)
+
+
+def lean_mpc():
+    """bench/lean_mpc.py, the same QP written apart from flatnr."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "bench" / "lean_mpc.py"
+    spec = importlib.util.spec_from_file_location("lean_mpc", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_mpc_step_is_the_lean_same_qp():
+    """On the limited lane change the MPC's inputs are those of the lean implementation of
+    the same QP (closed-form reference and Jacobians, scipy's expm, the linearisation
+    computed before the run): the grid cache and the partial matrix updates change
+    nothing."""
+    tasks = comparison.tasks
+    planned = tasks.get_task("lane-change")
+    task = tasks.Task("lane change from 0.5 m off", planned.model, planned.reference, 1.0,
+                      tasks.offset_start(planned.model, planned.reference, 0.5), 0.0,
+                      planned.limits)
+    lean = lean_mpc().LeanMPC(task.reference, 3.0, task.limits, 50)
+    ours = comparison.run("mpc", task, limits=True)
+    theirs = comparison.run(lean, task, limits=True)
+    np.testing.assert_allclose(ours.commands, theirs.commands, rtol=0, atol=1e-9)
+    assert np.abs(ours.commands[:-1, 1]).max() == pytest.approx(1.0)  # at the ω_δ limit
+
+
+def test_solver_outcomes_are_counted():
+    """Every solve's outcome is counted; an iteration limit of 1 makes every solve one."""
+    reference, state = CASES["circle"]
+    for controller_class in (MPC, NMPC):
+        controller = controller_class(MODEL, reference, dt=DT, N=10, max_iterations=1)
+        run(controller, reference, state, duration=0.1)
+        assert controller.outcomes["iteration_limit"] == 5
+        assert sum(controller.outcomes.values()) == 5
+        controller.reset(state)
+        assert sum(controller.outcomes.values()) == 0

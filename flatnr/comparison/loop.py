@@ -40,6 +40,9 @@ times are not reproducible)."""
 
 DIVERGED = 1e6
 """A plant state component beyond this (in SI units) ends the run as diverged."""
+FAILED_SOLVES = 0.01
+"""A run whose solver failed (any outcome but "solved") in more than this fraction of its
+solves is marked as such (:func:`solver_counts`)."""
 
 
 def _scalar_field(model):
@@ -83,6 +86,10 @@ class Run:
         The time of each ``step`` call [ns].
     failure : str or None
         Why the run stopped early (a diverged state or an error in the controller).
+    outcomes : dict or None
+        A solver's outcomes in the run (the controller's ``outcomes``: how many solves
+        ended in each of :data:`flatnr.comparison.baselines.predictive.OUTCOMES`), None for
+        a controller without a solver.
     """
 
     task: object
@@ -94,6 +101,7 @@ class Run:
     inputs: np.ndarray
     step_ns: np.ndarray
     failure: str = None
+    outcomes: dict = None
 
 
 def _euler(field_function, state, a, omega, steps, h, delta_limits):
@@ -216,8 +224,10 @@ def run(controller, task, *, limits=None, dt=CONTROL_PERIOD, fine_step=FINE_STEP
     if done:
         commands[done], applied[done] = commands[done - 1], applied[done - 1]
     keep = done + 1
+    outcomes = getattr(controller, "outcomes", None)
     return Run(task, name, limits, np.arange(keep) * dt, states[:keep], commands[:keep],
-               applied[:keep], step_ns[:done], failure)
+               applied[:keep], step_ns[:done], failure,
+               None if outcomes is None else dict(outcomes))
 
 
 def _clip(value, limits, name):
@@ -292,6 +302,28 @@ def metrics(result):
             "rms_steering_rate": float(np.sqrt(np.mean(inputs[:, 1] ** 2))),
             "violations": float(np.mean(violating)), "exceeded": exceeded,
             "saturated": float(np.mean(saturated)), "completed": completed}
+
+
+def solver_counts(result):
+    """The solver's outcomes in a :class:`Run`.
+
+    Returns
+    -------
+    dict
+        ``solves`` (0 for a controller without a solver), the counts ``iteration_limit``,
+        ``inaccurate``, ``infeasible`` and ``solver_errors`` (any other failure),
+        ``failed_solves`` (the fraction of solves not "solved", None without solves) and
+        ``solver_failed`` (that fraction above :data:`FAILED_SOLVES`).
+    """
+    outcomes = result.outcomes or {}
+    solves = sum(outcomes.values())
+    failed = solves - outcomes.get("solved", 0)
+    fraction = failed / solves if solves else None
+    return {"solves": solves, "iteration_limit": outcomes.get("iteration_limit", 0),
+            "inaccurate": outcomes.get("inaccurate", 0),
+            "infeasible": outcomes.get("infeasible", 0),
+            "solver_errors": outcomes.get("failed", 0), "failed_solves": fraction,
+            "solver_failed": fraction is not None and fraction > FAILED_SOLVES}
 
 
 def step_times(result):

@@ -12,6 +12,7 @@ from . import tasks as tracking_tasks
 from .loop import (
     CONTROL_PERIOD,
     DIVERGED,
+    FAILED_SOLVES,
     FINE_STEP,
     METRICS,
     Run,
@@ -20,6 +21,7 @@ from .loop import (
     plant_field,
     run,
     side_by_side,
+    solver_counts,
     step_times,
 )
 from .recording import (
@@ -68,7 +70,8 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, ke
     list of dict
         One row per (task, controller, limits): ``task``, ``controller``, ``limits``
         (bool), ``rms_error``, ``max_error`` [m], ``step_us_mean``, ``step_us_p99`` [µs],
-        the other scores of :func:`metrics`, ``core_step_us`` (NR's rows), ``failure``.
+        the other scores of :func:`metrics`, ``core_step_us`` (NR's rows), ``failure``,
+        the solver's outcomes (:func:`flatnr.comparison.loop.solver_counts`).
     """
     names = list(tracking_tasks.tasks()) if tasks is None else list(tasks)
     for task in names:
@@ -85,7 +88,8 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, ke
                 mean, p99 = step_times(result)
                 rows.append({"task": task, "controller": controller, "limits": limited,
                              **scores, "step_us_mean": mean, "step_us_p99": p99,
-                             "core_step_us": core_time, "failure": result.failure})
+                             "core_step_us": core_time, "failure": result.failure,
+                             **solver_counts(result)})
                 if keep is not None:
                     keep(rows[-1], result)
                 if progress is not None:
@@ -107,13 +111,18 @@ def table(rows):
                      f"{'yes' if row['limits'] else 'no':<8}{row['rms_error']:10.3g}"
                      f"{row['max_error']:10.3g}{row['rms_heading_error']:9.3g}"
                      f"{row['violations']:7.2f}{row['saturated']:7.2f}{step}"
-                     + (f"  FAILED: {row['failure']}" if row["failure"] else ""))
+                     + (f"  FAILED: {row['failure']}" if row["failure"] else "")
+                     + (f"  SOLVER FAILED in {row['failed_solves']:.0%} of {row['solves']} "
+                        f"solves ({row['iteration_limit']} at the iteration limit, "
+                        f"{row['inaccurate']} inaccurate, {row['infeasible']} infeasible)"
+                        if row.get("solver_failed") else ""))
     return "\n".join(lines)
 
 
 __all__ = ["CHEAPER", "CONTROLLERS", "CONTROL_PERIOD", "DESCRIPTION", "DIVERGED",
-           "FINE_STEP", "GRIDS", "METRICS", "OUTPUT", "RECORDED", "Run", "STORED_CONTROLLERS",
-           "STORED_EVERY", "TOLERANCE", "chosen_gains", "compare", "core_step_us", "document",
-           "json_value", "metrics", "plant_field", "recorded", "recorded_positions", "run",
-           "side_by_side", "step_times", "table", "trajectories_path", "trajectory_key",
-           "tune", "write"]
+           "FAILED_SOLVES", "FINE_STEP", "GRIDS", "METRICS", "OUTPUT", "RECORDED",
+           "Run", "STORED_CONTROLLERS", "STORED_EVERY", "TOLERANCE", "chosen_gains",
+           "compare", "core_step_us", "document", "json_value", "metrics",
+           "plant_field", "recorded", "recorded_positions", "run", "side_by_side",
+           "solver_counts", "step_times", "table", "trajectories_path",
+           "trajectory_key", "tune", "write"]

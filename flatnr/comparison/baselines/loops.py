@@ -180,10 +180,13 @@ class Samples:
         ``evaluate(times)`` → array of shape (rows, len(times)).
     spacing : float
         The grid's spacing [s].
+    angle : int, optional
+        A row holding an unwrapped angle [rad]: each chunk is moved by the multiple of 2π
+        that continues the one before.
     """
 
-    def __init__(self, evaluate, spacing):
-        self.evaluate, self.spacing = evaluate, spacing
+    def __init__(self, evaluate, spacing, *, angle=None):
+        self.evaluate, self.spacing, self.angle = evaluate, spacing, angle
         self.values = None
 
     def index(self, time):
@@ -198,6 +201,9 @@ class Samples:
         if last >= have:
             count = max(last + 1, have + round(PATH_CHUNK / self.spacing))
             more = self.evaluate(np.arange(have, count) * self.spacing)
+            if self.values is not None and self.angle is not None:
+                more[self.angle] += 2 * math.pi * round(
+                    (self.values[self.angle, -1] - more[self.angle, 0]) / (2 * math.pi))
             self.values = more if self.values is None else np.hstack([self.values, more])
         return self.values[:, first: last + 1]
 

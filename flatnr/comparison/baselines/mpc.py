@@ -33,6 +33,7 @@ import scipy.sparse as sparse
 import sympy as sp
 
 from ...errors import TrajectoryError, require_number
+from .loops import Samples
 from .predictive import (
     ANGLE,
     Predictive,
@@ -53,6 +54,23 @@ STATE_WEIGHTS = (1000.0, 1000.0, 1.0, 1.0, 0.1)
 entries chosen by :func:`flatnr.comparison.tune` (the sweep's middle value)."""
 INPUT_WEIGHTS = (1.0, 1.0)
 """Default R for (a, ω_δ) [s⁴/m², s²/rad²]."""
+POLISHING = True
+"""OSQP polishes each solution: from the ADMM iterate it guesses the active constraints
+and solves that equality-constrained QP, so the applied input is the QP's solution to
+~1e-10 rather than to the tolerance."""
+CHECK_TERMINATION = 25
+"""OSQP tests its residuals against the tolerance every this many iterations (its
+default)."""
+STATUSES = {osqp.SolverStatus.OSQP_SOLVED: "solved",
+            osqp.SolverStatus.OSQP_SOLVED_INACCURATE: "inaccurate",
+            osqp.SolverStatus.OSQP_MAX_ITER_REACHED: "iteration_limit",
+            osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE: "infeasible",
+            osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE: "infeasible",
+            osqp.SolverStatus.OSQP_DUAL_INFEASIBLE: "infeasible",
+            osqp.SolverStatus.OSQP_DUAL_INFEASIBLE_INACCURATE: "infeasible"}
+"""OSQP's status → the outcome counted (:data:`flatnr.comparison.baselines.predictive.OUTCOMES`;
+any other status is "failed"). The iterate of an inaccurate or iteration-limited solve is
+applied (and counted); an infeasible or failed one stops the run."""
 
 __all__ = ["ANGLE", "EXPONENTIAL_ORDER", "EXPONENTIAL_SCALE", "HORIZON", "INPUT_WEIGHTS", "MPC",
            "ReferenceTrajectory", "STATE_WEIGHTS", "check_bounds", "check_state",
@@ -144,6 +162,7 @@ class MPC(Predictive):
             reach = (reach @ reach > 0).astype(int)
         pattern_x, pattern_u = reach[:n, :n] > 0, reach[:n, n:] > 0
         self._setup(pattern_x, pattern_u, self.tolerance, self.max_iterations)
+        self._grid = Samples(self.linearisation, self.dt, angle=self.angle)
         self.status = None
         self.solve_time = np.nan
 
@@ -189,27 +208,23 @@ class MPC(Predictive):
         self._position = np.empty(len(entries), dtype=int)
         self._position[order.data.astype(int) - 1] = np.arange(len(entries))
         self._indices, self._indptr, self._shape = order.indices, order.indptr, order.shape
-        self._values = np.ones(len(entries))
-        self._slot_x = np.array(slots_x).reshape(N, -1)
-        self._slot_u = np.array(slots_u).reshape(N, -1)
         self._entries_x = np.nonzero(pattern_x)
         self._entries_u = np.nonzero(pattern_u)
+        # Where -A_j and -B_j go in the CSC data, in the order of linearisation()'s rows
+        # (A's entries then B's) and j.
+        slots = np.hstack([np.array(slots_x).reshape(N, -1), np.array(slots_u).reshape(N, -1)])
+        self._where = self._position[slots.ravel()]
         weights = [np.zeros((n, n))] + [self.Q] * (N - 1) + [self.Q_terminal] + [self.R] * N
         P = sparse.triu(sparse.block_diag(weights, format="csc"), format="csc")
         self.solver = osqp.OSQP()
-        self.solver.setup(P, np.zeros(variables), self._matrix_data(as_matrix=True),
+        self._data = np.ones(len(entries))
+        self.solver.setup(P, np.zeros(variables),
+                          sparse.csc_matrix((self._data, self._indices, self._indptr),
+                                            shape=self._shape),
                           -np.ones(row), np.ones(row), warm_starting=True, verbose=False,
                           eps_abs=tolerance, eps_rel=tolerance, max_iter=max_iterations,
-                          polishing=True)
+                          polishing=POLISHING, check_termination=CHECK_TERMINATION)
         self.solution = np.zeros(variables)
-
-    def _matrix_data(self, *, as_matrix=False):
-        """The constraint matrix's CSC data from ``_values`` (or the matrix itself)."""
-        data = np.empty(len(self._values))
-        data[self._position] = self._values
-        if as_matrix:
-            return sparse.csc_matrix((data, self._indices, self._indptr), shape=self._shape)
-        return data
 
     # --- the shared interface --------------------------------------------------------
 
@@ -220,8 +235,40 @@ class MPC(Predictive):
         self.solver.warm_start(x=self.solution, y=np.zeros(self._constraints))
         self.status = None
 
+    def linearisation(self, times):
+        """The QP's data along the reference at ``times`` (each interval one control period):
+        the reference, the entries of A_j and B_j the QP uses and the affine term c_j.
+
+        Parameters
+        ----------
+        times : numpy.ndarray, shape (count,)
+            [s].
+
+        Returns
+        -------
+        numpy.ndarray, shape (n + m + entries + n, count)
+            Rows x_r (n), u_r (m), the structurally nonzero entries of A_j then of B_j
+            (row-major), c_j (n).
+        """
+        dt, n, N = self.dt, self.n, len(times)
+        states, inputs = self.trajectory(np.append(times, times[-1] + dt))
+        states, following, inputs = states[:, :N], states[:, 1:], inputs[:, :N]
+        jacobian = self._jacobian(*states, *inputs).T
+        generator = np.zeros((N, n + self.m, n + self.m))
+        generator[:, :n, :n] = jacobian[:, : n * n].reshape(N, n, n)
+        generator[:, :n, n:] = jacobian[:, n * n:].reshape(N, n, self.m)
+        transition = exponential(dt * generator)
+        entries_x = transition[:, self._entries_x[0], self._entries_x[1]]
+        entries_u = transition[:, self._entries_u[0], n + self._entries_u[1]]
+        return np.vstack([states, inputs, entries_x.T, entries_u.T,
+                          self._rk4(states, inputs) - following])
+
     def problem(self, state, t):
         """The QP's data at ``state`` and ``t``: the linearisation and the reference.
+
+        On the grid of control instants (t a multiple of dt) the linearisation is
+        :meth:`linearisation`'s, computed once per grid time in chunks and sliced; at another
+        t it is computed for that step alone.
 
         Returns
         -------
@@ -229,24 +276,32 @@ class MPC(Predictive):
             ``A`` (N, n, n), ``B`` (N, n, m), ``c`` (N, n), ``e0`` (n,), the reference
             ``states`` (n, N+1) and ``inputs`` (m, N+1) at t + j·dt.
         """
-        state = check_state(state, self.n)
+        data = self._window(check_state(state, self.n), t)
+        n, m, N = self.n, self.m, self.N
+        A, B = np.zeros((N, n, n)), np.zeros((N, n, m))
+        entries = len(self._entries_x[0])
+        A[:, self._entries_x[0], self._entries_x[1]] = data["entries"][:entries].T
+        B[:, self._entries_u[0], self._entries_u[1]] = data["entries"][entries:].T
+        return {"A": A, "B": B, "c": data["c"].T, "e0": data["e0"], "states": data["states"],
+                "inputs": data["inputs"]}
+
+    def _window(self, state, t):
+        """The linearisation's rows for the horizon from ``t``, split."""
         t = require_number("t", t, "give the time in seconds", positive=False)
-        n, m, N, dt = self.n, self.m, self.N, self.dt
-        states, inputs = self.trajectory(t + dt * np.arange(N + 1))
-        points = (*states[:, :N], *inputs[:, :N])
-        jacobian = self._jacobian(*points).T
-        generator = np.zeros((N, n + m, n + m))
-        generator[:, :n, :n] = jacobian[:, : n * n].reshape(N, n, n)
-        generator[:, :n, n:] = jacobian[:, n * n:].reshape(N, n, m)
-        transition = exponential(dt * generator)
-        A, B = transition[:, :n, :n], transition[:, :n, n:]
-        c = (self._rk4(states[:, :N], inputs[:, :N]) - states[:, 1:]).T
-        return {"A": A, "B": B, "c": c, "e0": wrapped_error(state, states[:, 0], self.angle),
-                "states": states, "inputs": inputs}
+        n, m, N = self.n, self.m, self.N
+        index = self._grid.index(t)
+        block = (self.linearisation(t + self.dt * np.arange(N + 1)) if index is None
+                 else self._grid.span(index, index + N))
+        states = block[:n]
+        return {"states": states, "inputs": block[n: n + m], "entries": block[n + m: -n, :N],
+                "c": block[-n:, :N], "e0": wrapped_error(state, states[:, 0], self.angle)}
 
     def step(self, state, t):
         """The inputs (a [m/s²], ω_δ [rad/s]) at ``t`` from the plant's ``state``
         (p_x, p_y [m], θ [rad], v [m/s], δ [rad]).
+
+        Only the constraint matrix's values that differ from the previous step's are sent
+        to OSQP (none on a line or a circle, where A_j and B_j are constant).
 
         Returns
         -------
@@ -259,12 +314,12 @@ class MPC(Predictive):
             When OSQP finds the QP infeasible (δ outside its limit with ω_δ unable to bring
             it back in one step, or contradictory limits) or fails.
         """
-        data = self.problem(state, t)
-        m, N = self.m, self.N
-        A, B = data["A"], data["B"]
-        self._values[self._slot_x] = -A[:, self._entries_x[0], self._entries_x[1]]
-        self._values[self._slot_u] = -B[:, self._entries_u[0], self._entries_u[1]]
-        equality = np.concatenate([data["e0"], data["c"].ravel()])
+        state = check_state(state, self.n)
+        data = self._window(state, t)
+        N = self.N
+        values = -data["entries"].T.ravel()
+        changed = np.flatnonzero(values != self._data[self._where])
+        equality = np.concatenate([data["e0"], data["c"].T.ravel()])
         inputs, states = data["inputs"][:, :N], data["states"][:, 1:]
         low = np.concatenate([equality,
                               (self.input_low[:, None] - inputs)[self._limited_inputs].T.ravel(),
@@ -272,19 +327,30 @@ class MPC(Predictive):
         high = np.concatenate([equality,
                                (self.input_high[:, None] - inputs)[self._limited_inputs].T.ravel(),
                                (self.state_high[:, None] - states)[self._limited_states].T.ravel()])
-        self.solver.update(Ax=self._matrix_data(), l=low, u=high)
+        if changed.size:
+            where = self._where[changed]
+            self._data[where] = values[changed]
+            self.solver.update(Ax=self._data[where], Ax_idx=where, l=low, u=high)
+        else:
+            self.solver.update(l=low, u=high)
         self.solver.warm_start(x=self._shifted(), y=None)
+        return self._solve(state, t, data["inputs"][:, 0])
+
+    def _solve(self, state, t, reference_input):
+        """Solve the QP as updated; count its outcome; the clipped first input."""
         start = clock.perf_counter()
         result = self.solver.solve(raise_error=False)
         self.solve_time = clock.perf_counter() - start
         self.status = result.info.status
-        if result.x is None or not np.all(np.isfinite(result.x)) or result.info.status_val not in (
-                osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
-                osqp.SolverStatus.OSQP_MAX_ITER_REACHED):
+        outcome = STATUSES.get(result.info.status_val, "failed")
+        self.outcomes[outcome] += 1
+        if outcome in ("infeasible", "failed") or result.x is None or not np.all(
+                np.isfinite(result.x)):
             raise TrajectoryError(f"OSQP: {result.info.status} at t = {t} s", t,
                                   np.asarray(state, dtype=float))
         self.solution = np.array(result.x)
-        u = data["inputs"][:, 0] + self.solution[self._input_offset: self._input_offset + m]
+        offset = self._input_offset
+        u = reference_input + self.solution[offset: offset + self.m]
         return np.clip(u, self.input_low, self.input_high)
 
     def _rk4(self, states, inputs):

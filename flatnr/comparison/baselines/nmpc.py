@@ -34,8 +34,15 @@ CASADI_FUNCTIONS = {"sin": casadi.sin, "cos": casadi.cos, "tan": casadi.tan,
                     "tanh": casadi.tanh, "exp": casadi.exp, "log": casadi.log,
                     "sqrt": casadi.sqrt, "Abs": casadi.fabs, "pi": np.pi}
 """The functions a model's dynamics may use, by their sympy names, as CasADi functions."""
-ACCEPTED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Maximum_Iterations_Exceeded")
-"""IPOPT return statuses whose iterate is applied; any other raises TrajectoryError."""
+STATUSES = {"Solve_Succeeded": "solved", "Solved_To_Acceptable_Level": "inaccurate",
+            "Maximum_Iterations_Exceeded": "iteration_limit",
+            "Infeasible_Problem_Detected": "infeasible"}
+"""IPOPT's return status → the outcome counted
+(:data:`flatnr.comparison.baselines.predictive.OUTCOMES`; any other status is "failed"). The
+iterate of a solved, inaccurate or iteration-limited solve is applied; any other raises
+TrajectoryError."""
+ACCEPTED = ("solved", "inaccurate", "iteration_limit")
+"""The outcomes whose iterate is applied."""
 
 
 def casadi_field(model):
@@ -168,8 +175,10 @@ class NMPC(Predictive):
         self.solve_time = clock.perf_counter() - start
         statistics = self.solver.stats()
         self.status, self.iterations = statistics["return_status"], statistics["iter_count"]
+        outcome = STATUSES.get(self.status, "failed")
+        self.outcomes[outcome] += 1
         solution = np.array(result["x"]).ravel()
-        if self.status not in ACCEPTED or not np.all(np.isfinite(solution)):
+        if outcome not in ACCEPTED or not np.all(np.isfinite(solution)):
             raise TrajectoryError(f"IPOPT: {self.status} at t = {t} s", t, state)
         self.states = solution[: self._gaps].reshape(N + 1, n).T
         self.inputs = solution[self._gaps:].reshape(N, m).T

@@ -12,6 +12,10 @@ from .base import STATES, Baseline
 
 ANGLE = "theta"
 """The state whose error is wrapped to [-π, π)."""
+OUTCOMES = ("solved", "inaccurate", "iteration_limit", "infeasible", "failed")
+"""What a solve can end in: solved to the tolerance; solved to a looser one only
+(OSQP's "solved inaccurate", IPOPT's "acceptable level"); stopped at the iteration limit;
+infeasible; any other failure. Every outcome but the first is a failed solve."""
 
 
 def check_bounds(model, limits):
@@ -198,6 +202,8 @@ class Predictive(Baseline):
     state_low, state_high : numpy.ndarray, shape (5,)
         The bounds (±inf where unbounded).
     trajectory : ReferenceTrajectory
+    outcomes : dict
+        How many solves since :meth:`reset` ended in each of :data:`OUTCOMES`.
     """
 
     solver_name = None
@@ -219,6 +225,7 @@ class Predictive(Baseline):
                                             f"give {self.solver_name}'s iteration limit")
         self.trajectory = ReferenceTrajectory(model, self.reference)
         self.angle = self.trajectory.angle
+        self.outcomes = dict.fromkeys(OUTCOMES, 0)
 
     def check_limits(self, limits):
         """``limits`` checked against the model's inputs and states
@@ -228,7 +235,8 @@ class Predictive(Baseline):
         return None if limits is None else dict(limits)
 
     def reset(self, state, t=0.0):
-        """Check ``state`` and ``t`` before a run (the subclasses forget their previous
-        solution)."""
+        """Check ``state`` and ``t`` and empty :attr:`outcomes` before a run (the subclasses
+        forget their previous solution)."""
         check_state(state, self.n)
         require_number("t", t, "give the time in seconds", positive=False)
+        self.outcomes = dict.fromkeys(OUTCOMES, 0)
