@@ -31,6 +31,7 @@ from .study import (
     recorded_positions,
     run,
     side_by_side,
+    solver_counts,
     step_times,
     table,
     trajectories_path,
@@ -43,5 +44,5 @@ __all__ = ["CHEAPER", "CONTROLLERS", "CONTROL_PERIOD", "GRIDS", "METRICS", "OUTP
            "Run", "STORED_CONTROLLERS", "STORED_EVERY", "TOLERANCE", "baselines",
            "chosen_gains", "compare", "core_step_us", "document", "json_value", "loop",
            "metrics", "plant_field", "recorded", "recorded_positions", "recording", "run",
-           "side_by_side", "step_times", "table", "tasks", "trajectories_path",
+           "side_by_side", "solver_counts", "step_times", "table", "tasks", "trajectories_path",
            "trajectory_key", "tune", "tuning", "write"]
