@@ -136,7 +136,7 @@ def test_lqr_on_a_line_is_the_stationary_lqr():
 
 def test_registry_knows_every_controller_and_refuses_others():
     assert {"nr", "pure-pursuit", "stanley", "lqr"} <= set(baselines.available())
-    assert set(baselines.BASELINES) == set(comparison.CONTROLLERS)
+    assert set(comparison.CONTROLLERS) <= set(baselines.BASELINES)
     for name in ("nr", "pure-pursuit", "stanley", "lqr"):
         assert baselines.get(name).name == name
     with pytest.raises(flatnr.ParameterError, match="controller"):
@@ -180,3 +180,35 @@ def test_nr_step_is_the_vector_law_of_the_model():
                                            abs=1e-12)
         acceleration = float(np.clip(acceleration + acceleration_rate * 0.02, -0.5, 0.4))
         assert controller.acceleration == pytest.approx(acceleration, rel=1e-10, abs=1e-12)
+
+
+def test_pythonrobotics_stanley_law_by_hand():
+    """PythonRobotics' law on a course along the x axis: 1 m to its left, heading along it,
+    the front axle's offset is -1 m and the law steers right by atan(k/v); the target never
+    goes back along the course."""
+    from flatnr.comparison.baselines.stanley_pr import steering
+
+    course = np.array([np.arange(0.0, 50.0, 0.1), np.zeros(500), np.zeros(500)])
+    delta, index, error = steering((2.9, 1.0), 0.0, 4.0, course, 0, 0.5)
+    assert error == pytest.approx(-1.0)
+    assert delta == pytest.approx(-math.atan(0.5 / 4.0))
+    assert index == 29
+    assert steering((2.9, 1.0), 0.0, 4.0, course, 100, 0.5)[1] == 100
+
+
+def test_pythonrobotics_stanley_scenario():
+    """Their example: the course sampled near the way points, the end reached within
+    their 100 s near the course length over 30 km/h, the front axle within a metre of the
+    course after 5 s."""
+    from flatnr.comparison.baselines.stanley_pr import course_samples, scenario
+
+    course = course_samples()
+    for point in tracking_tasks.COURSE_POINTS[:-1]:
+        assert np.min(np.hypot(course[0] - point[0], course[1] - point[1])) < 0.1
+    result = scenario()
+    assert result["reached"]
+    length = tracking_tasks.stanley_course().length
+    assert length / (30 / 3.6) < result["end_time"] < length / (30 / 3.6) + 10
+    assert 0 < result["mean_cross_track_error"] < result["max_cross_track_error"] < 1.0
+    task = tracking_tasks.get_task("pythonrobotics-stanley")
+    assert task.initial[:3] == (0.0, 5.0, math.radians(20.0))

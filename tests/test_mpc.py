@@ -316,3 +316,21 @@ def test_solver_outcomes_are_counted():
         assert sum(controller.outcomes.values()) == 5
         controller.reset(state)
         assert sum(controller.outcomes.values()) == 0
+
+
+def test_rti_equals_mpc_on_the_reference():
+    """Started on the reference, the real-time-iteration MPC linearises where the MPC does
+    (its roll-out under u_r is the reference): the same first input; its next guess is
+    its prediction shifted by one step."""
+    from flatnr.baselines.mpc_rti import RealTimeIterationMPC
+
+    t = 0.6
+    states, _ = circle_reference([t])
+    linear, iterated = (kind(MODEL, CIRCLE, dt=DT, N=20, limits=LIMITS)
+                        for kind in (MPC, RealTimeIterationMPC))
+    linear.reset(states[:, 0], t)
+    iterated.reset(states[:, 0], t)
+    assert iterated.step(states[:, 0], t) == pytest.approx(linear.step(states[:, 0], t),
+                                                           abs=1e-9)
+    predicted = iterated._reference[0] + iterated.solution[: 5 * 21].reshape(21, 5).T
+    np.testing.assert_allclose(iterated.guess[0][:, :-1], predicted[:, 1:], atol=1e-12)

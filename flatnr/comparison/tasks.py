@@ -226,8 +226,22 @@ def tuning_tasks():
                  offset_start(bicycle_model, change, 1.0), 1.0, LIMITS))
 
 
+@cache
+def pythonrobotics_stanley():
+    """The task "pythonrobotics-stanley": the Stanley course (:func:`stanley_course`,
+    wheelbase 2.9 m) from PythonRobotics' start, (0, 5) m at 20° from standstill, steering
+    limited to ±30° in its limited run; not scored with the others (:func:`tasks`). Its
+    own loop, PythonRobotics' example, is
+    :func:`flatnr.comparison.baselines.stanley_pr.scenario`."""
+    course = stanley_course()
+    return Task("pythonrobotics-stanley", bicycle_model.with_parameters(l=2.9), course,
+                math.floor(course.length / STANLEY_SPEED), (0.0, 5.0, math.radians(20.0), 0.0,
+                                                            0.0), 5.0,
+                {"delta": LIMITS["delta"]})
+
+
 def get_task(name):
-    """The scored task ``name`` (a Task is returned as it is).
+    """The scored task ``name``, or "pythonrobotics-stanley" (a Task is returned as it is).
 
     Raises
     ------
@@ -236,7 +250,7 @@ def get_task(name):
     """
     if isinstance(name, Task):
         return name
-    known = tasks()
+    known = {**tasks(), "pythonrobotics-stanley": pythonrobotics_stanley()}
     if not isinstance(name, str) or name not in known:
         raise ParameterError("task", f"unknown task {name!r}; use one of {', '.join(known)}")
     return known[name]

@@ -14,8 +14,10 @@ BASELINES = {
     "nr": "nr",
     "pure-pursuit": "pure_pursuit",
     "stanley": "stanley",
+    "stanley-pr": "stanley_pr",
     "lqr": "lqr",
     "mpc": "mpc",
+    "mpc-rti": "mpc_rti",
     "nmpc": "nmpc",
 }
 """Controller name → module of :mod:`flatnr.baselines` holding its class."""

@@ -207,10 +207,14 @@ class Samples:
             self.values = more if self.values is None else np.hstack([self.values, more])
         return self.values[:, first: last + 1]
 
+    def first(self, time):
+        """The index of the first grid time at or after ``time`` [s] (0 before 0)."""
+        return max(math.ceil(time / self.spacing - 1e-9), 0)
+
     def window(self, time, behind, ahead):
         """The values at the grid times in [``time`` - ``behind``, ``time`` + ``ahead``]."""
-        first = max(math.ceil((time - behind) / self.spacing - 1e-9), 0)
-        return self.span(first, math.floor((time + ahead) / self.spacing + 1e-9))
+        return self.span(self.first(time - behind),
+                         math.floor((time + ahead) / self.spacing + 1e-9))
 
 
 class LateralLaw(Baseline):

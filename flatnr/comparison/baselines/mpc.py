@@ -250,18 +250,34 @@ class MPC(Predictive):
             Rows x_r (n), u_r (m), the structurally nonzero entries of A_j then of B_j
             (row-major), c_j (n).
         """
-        dt, n, N = self.dt, self.n, len(times)
-        states, inputs = self.trajectory(np.append(times, times[-1] + dt))
+        N = len(times)
+        states, inputs = self.trajectory(np.append(times, times[-1] + self.dt))
         states, following, inputs = states[:, :N], states[:, 1:], inputs[:, :N]
+        entries, moved = self.discretised(states, inputs)
+        return np.vstack([states, inputs, entries, moved - following])
+
+    def discretised(self, states, inputs):
+        """The zero-order-hold discretisation about the columns of ``states`` (n, count)
+        and ``inputs`` (m, count): the structurally nonzero entries of A_j then of B_j,
+        shape (entries, count), and RK4_dt(x_j, u_j), shape (n, count)."""
+        n, m, count = self.n, self.m, states.shape[1]
         jacobian = self._jacobian(*states, *inputs).T
-        generator = np.zeros((N, n + self.m, n + self.m))
-        generator[:, :n, :n] = jacobian[:, : n * n].reshape(N, n, n)
-        generator[:, :n, n:] = jacobian[:, n * n:].reshape(N, n, self.m)
-        transition = exponential(dt * generator)
+        generator = np.zeros((count, n + m, n + m))
+        generator[:, :n, :n] = jacobian[:, : n * n].reshape(count, n, n)
+        generator[:, :n, n:] = jacobian[:, n * n:].reshape(count, n, m)
+        transition = exponential(self.dt * generator)
         entries_x = transition[:, self._entries_x[0], self._entries_x[1]]
         entries_u = transition[:, self._entries_u[0], n + self._entries_u[1]]
-        return np.vstack([states, inputs, entries_x.T, entries_u.T,
-                          self._rk4(states, inputs) - following])
+        return np.vstack([entries_x.T, entries_u.T]), self._rk4(states, inputs)
+
+    def matrices(self, entries):
+        """A_j (count, n, n) and B_j (count, n, m) from :meth:`discretised`'s entries."""
+        n, m, count = self.n, self.m, entries.shape[1]
+        A, B = np.zeros((count, n, n)), np.zeros((count, n, m))
+        split = len(self._entries_x[0])
+        A[:, self._entries_x[0], self._entries_x[1]] = entries[:split].T
+        B[:, self._entries_u[0], self._entries_u[1]] = entries[split:].T
+        return A, B
 
     def problem(self, state, t):
         """The QP's data at ``state`` and ``t``: the linearisation and the reference.
@@ -277,11 +293,7 @@ class MPC(Predictive):
             ``states`` (n, N+1) and ``inputs`` (m, N+1) at t + j·dt.
         """
         data = self._window(check_state(state, self.n), t)
-        n, m, N = self.n, self.m, self.N
-        A, B = np.zeros((N, n, n)), np.zeros((N, n, m))
-        entries = len(self._entries_x[0])
-        A[:, self._entries_x[0], self._entries_x[1]] = data["entries"][:entries].T
-        B[:, self._entries_u[0], self._entries_u[1]] = data["entries"][entries:].T
+        A, B = self.matrices(data["entries"])
         return {"A": A, "B": B, "c": data["c"].T, "e0": data["e0"], "states": data["states"],
                 "inputs": data["inputs"]}
 
