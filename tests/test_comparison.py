@@ -9,7 +9,6 @@ from contextlib import redirect_stdout
 import numpy as np
 import pytest
 import sympy as sp
-from flatnr.baselines import lqr, mpc, nr, pure_pursuit, stanley
 from flatnr.tracking_tasks import Task
 from scipy.integrate import solve_ivp
 
@@ -124,31 +123,53 @@ def test_a_diverging_run_scores_infinite_errors():
     assert comparison.metrics(result)["rms_error"] == math.inf
 
 
-STORED = {
-    "nr": {"alpha": nr.ALPHA, "T": nr.HORIZON},
-    "pure-pursuit": {"lookahead_minimum": pure_pursuit.LOOKAHEAD_MINIMUM,
-                     "lookahead_gain": pure_pursuit.LOOKAHEAD_GAIN},
-    "stanley": {"cross_track_gain": stanley.CROSS_TRACK_GAIN,
-                "softening_speed": stanley.SOFTENING_SPEED},
-    "lqr": {"position_weight": lqr.POSITION_WEIGHT,
-            "steering_rate_weight": lqr.STEERING_RATE_WEIGHT},
-}
-
-
-@pytest.mark.parametrize("name", STORED)
-def test_the_stored_gains_are_what_the_sweep_picks(name):
-    """A small sweep: the stored gains and, for the first gain, the neighbours of the full
-    grid; the stored values must be in the grid and win."""
+def defaults(name):
+    """The default gains of controller ``name`` that its sweep covers, as JSON reads them."""
     grid = comparison.GRIDS[name]
-    first, second = grid
-    values = grid[first]
-    assert STORED[name][first] in values and STORED[name][second] in grid[second]
-    index = values.index(STORED[name][first])
-    small = {first: tuple(values[max(index - 1, 0): index + 2]),
-             second: (STORED[name][second],)}
-    best, table = comparison.tune(name, small)
-    assert best == STORED[name]
-    assert len(table) == len(small[first])
+    return json.loads(json.dumps({gain: baselines.get(name).DEFAULTS[gain] for gain in grid}))
+
+
+def test_the_rule_takes_the_cheapest_within_the_tolerance():
+    """A hand-made table: for the MPC the shortest horizon whose score is within a
+    millimetre of the best, the lower score among equal horizons; for NR the lowest score."""
+    table = [{"gains": {"N": 20, "Q": 1}, "score": 0.0035},
+             {"gains": {"N": 40, "Q": 1}, "score": 0.0019},
+             {"gains": {"N": 40, "Q": 2}, "score": 0.0012},
+             {"gains": {"N": 60, "Q": 1}, "score": 0.0010}]
+    assert comparison.tuning.choose("mpc", table) == {"N": 40, "Q": 2}
+    assert comparison.tuning.choose("nr", table) == {"N": 60, "Q": 1}
+    assert comparison.TOLERANCE == 1e-3
+
+
+@pytest.mark.parametrize("name", list(comparison.GRIDS))
+def test_the_stored_gains_are_what_the_recorded_sweep_picks(name):
+    """The recorded sweep (comparison/tuning.json) covers today's grid, and the rule picks
+    today's defaults from it."""
+    sweep = comparison.tuning.recorded_tuning()["sweeps"][name]
+    assert sweep["grid"] == json.loads(json.dumps(comparison.GRIDS[name]))
+    assert comparison.tuning.choose(name, sweep["table"]) == defaults(name)
+
+
+SAMPLED = {"nr": None, "pure-pursuit": None, "stanley": None, "lqr": None,
+           "mpc": ("tuning-lane-change", True), "nmpc": ("tuning-lane-change", False)}
+"""Which runs of the chosen combination each sample reruns: all four (None), or one
+(task, limited) of the costly controllers."""
+
+
+@pytest.mark.parametrize("name", list(comparison.GRIDS))
+def test_a_sample_of_the_recorded_sweep_is_reproduced(name):
+    """Rerun the chosen combination of each sweep (the costly controllers on one run): its
+    recorded scores come back exactly."""
+    document = comparison.tuning.recorded_tuning()
+    row = next(row for row in document["sweeps"][name]["table"]
+               if row["gains"] == defaults(name))
+    tasks = {task.name: task for task in tracking_tasks.tuning_tasks()}
+    runs = [(task, limited) for task in document["tasks"] for limited in (False, True)]
+    chosen = runs if SAMPLED[name] is None else [SAMPLED[name]]
+    for task, limited in chosen:
+        result = comparison.run(name, tasks[task], limits=limited)
+        expected = row["runs"][runs.index((task, limited))]
+        assert comparison.metrics(result)["rms_error"] == pytest.approx(expected, rel=1e-9)
 
 
 def test_compare_json_rows_have_the_fields():
@@ -201,46 +222,35 @@ def test_stanley_course_passes_the_way_points_at_30_km_per_hour():
     np.testing.assert_allclose(speed, 30 / 3.6, rtol=1e-3)
 
 
-def test_the_mpc_horizon_and_weights_are_what_the_sweep_picks():
-    """The stored N and Q against their neighbours of the full grid: along N, a longer
-    horizon scores at most 1 % better (and a shorter one worse), so the stored one wins by
-    the cheaper-within-tolerance rule; along the position weight the stored Q scores best."""
-    grid = comparison.GRIDS["mpc"]
-    horizons, weights = grid["N"], grid["Q"]
-    stored_N, stored_Q = mpc.HORIZON, tuple(mpc.STATE_WEIGHTS)
-    assert stored_N in horizons and stored_Q in weights
-    i, j = horizons.index(stored_N), weights.index(stored_Q)
-    best, table = comparison.tune("mpc", {"N": horizons[max(i - 1, 0): i + 2],
-                                          "Q": (stored_Q,)})
-    assert best == {"N": stored_N, "Q": stored_Q}
-    scores = {gains["N"]: score for gains, score in table}
-    assert min(scores.values()) >= scores[stored_N] / (1 + comparison.TOLERANCE)
-    assert all(score > scores[stored_N] * (1 + comparison.TOLERANCE)
-               for N, score in scores.items() if N < stored_N)
-    best, _ = comparison.tune("mpc", {"N": (stored_N,),
-                                      "Q": weights[max(j - 1, 0): j + 2]})
-    assert best == {"N": stored_N, "Q": stored_Q}
-
-
-def test_the_recorded_mpc_and_nmpc_rows_are_reproduced():
-    """Rerun the mpc and nmpc rows of the recording on the lane change with limits: the
-    accuracy and effort scores and the stored positions must be the recorded ones, and the
-    recording's gains today's defaults."""
+def test_the_recording_is_complete_with_todays_gains():
+    """The recording has a row for every task, controller and limit, and was run with
+    today's default gains (their values; which of them are tuned is today's page)."""
     document = comparison.recorded()
-    assert document["gains"] == comparison.document([])["gains"]
+
+    def values(gains):
+        return {(row["controller"], row["gain"]): row["value"] for row in gains}
+
+    assert values(document["gains"]) == values(comparison.document([])["gains"])
     assert document["machine"]["date"] and document["machine"]["cpu"]
-    rows = {(row["task"], row["controller"], row["limits"]): row for row in document["rows"]}
+    rows = {(row["task"], row["controller"], row["limits"]) for row in document["rows"]}
     assert len(rows) == len(tracking_tasks.tasks()) * len(comparison.CONTROLLERS) * 2
-    for controller in ("mpc", "nmpc"):
-        result = comparison.run(controller, "lane-change", limits=True)
-        scores = comparison.metrics(result)
-        row = rows["lane-change", controller, True]
-        for key in comparison.METRICS:
-            assert scores[key] == pytest.approx(row[key], rel=1e-9, abs=1e-15), key
-        times, positions = comparison.recorded_positions("lane-change", controller, True)
-        np.testing.assert_allclose(positions, result.states[::comparison.STORED_EVERY, :2].T,
-                                   rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(times, result.t[::comparison.STORED_EVERY], atol=1e-12)
+
+
+@pytest.mark.parametrize("controller", comparison.STORED_CONTROLLERS)
+def test_the_recorded_predictive_rows_are_reproduced(controller):
+    """Rerun the mpc and nmpc rows of the recording on the lane change with limits: the
+    accuracy and effort scores and the stored positions must be the recorded ones."""
+    document = comparison.recorded()
+    rows = {(row["task"], row["controller"], row["limits"]): row for row in document["rows"]}
+    result = comparison.run(controller, "lane-change", limits=True)
+    scores = comparison.metrics(result)
+    row = rows["lane-change", controller, True]
+    for key in comparison.METRICS:
+        assert scores[key] == pytest.approx(row[key], rel=1e-9, abs=1e-15), key
+    times, positions = comparison.recorded_positions("lane-change", controller, True)
+    np.testing.assert_allclose(positions, result.states[::comparison.STORED_EVERY, :2].T,
+                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(times, result.t[::comparison.STORED_EVERY], atol=1e-12)
 
 
 def test_compare_writes_a_recording_with_output(tmp_path):
@@ -285,5 +295,4 @@ def test_chosen_gains_are_the_constructors_defaults():
         parameters = inspect.signature(classes[row["controller"]]).parameters
         if row["gain"] in parameters and not isinstance(row["value"], str):
             assert parameters[row["gain"]].default == row["value"], row
-        assert row["tuned"] == (row["gain"] in comparison.GRIDS.get(
-            "mpc" if row["controller"] == "nmpc" else row["controller"], {}))
+        assert row["tuned"] == (row["gain"] in comparison.GRIDS.get(row["controller"], {}))

@@ -241,8 +241,8 @@ class MPC(Predictive):
 
         Parameters
         ----------
-        times : numpy.ndarray, shape (count,)
-            [s].
+        times : numpy.ndarray
+            Consecutive control instants [s], shape (count,).
 
         Returns
         -------

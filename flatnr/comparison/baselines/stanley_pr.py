@@ -79,10 +79,10 @@ class PythonRoboticsStanley(LateralLaw):
 
     Parameters
     ----------
+    cross_track_gain : float
+        PythonRobotics' k [1/s] (their 0.5 by default).
     model, reference, dt, limits, speed_proportional, speed_integral, along_gain
         As :class:`~flatnr.comparison.baselines.loops.LateralLaw`.
-    cross_track_gain : float
-        k [1/s].
     """
 
     name = "stanley-pr"
