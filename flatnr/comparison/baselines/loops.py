@@ -21,11 +21,11 @@ from .base import Baseline, check_reference, gain
 SERVO_TIME_CONSTANT = 0.05
 """τ_δ [s] of the steering servo ω_δ = (δ_cmd - δ)/τ_δ shared by the steering-angle laws."""
 SPEED_PROPORTIONAL = 2.0
-"""k_p of the speed PI [1/s]."""
+"""k_p of the speed PI [1/s], set by hand (pure pursuit and Stanley tune their own)."""
 SPEED_INTEGRAL = 0.5
-"""k_i of the speed PI [1/s²]."""
+"""k_i of the speed PI [1/s²], set by hand."""
 ALONG_GAIN = 0.5
-"""k_s of the along-track correction of the speed target [1/s]."""
+"""k_s of the along-track correction of the speed target [1/s], set by hand."""
 SEARCH_BEHIND = 2.0
 """How far before the reference's current time the nearest path point is searched [s]."""
 SEARCH_AHEAD = 4.0

@@ -20,6 +20,12 @@ LOOKAHEAD_MINIMUM = 1.0
 """L_0 [m], chosen by :func:`flatnr.comparison.tune` on the tuning tasks."""
 LOOKAHEAD_GAIN = 0.3
 """k_v [s] (L_d = L_0 + k_v v), chosen by :func:`flatnr.comparison.tune`."""
+SPEED_PROPORTIONAL = 4.0
+"""k_p of its speed PI [1/s], chosen by :func:`flatnr.comparison.tune`."""
+SPEED_INTEGRAL = 1.0
+"""k_i of its speed PI [1/s²], chosen by :func:`flatnr.comparison.tune`."""
+ALONG_GAIN = 1.0
+"""k_s of its along-track correction [1/s], chosen by :func:`flatnr.comparison.tune`."""
 
 
 class PurePursuit(LateralLaw):
@@ -37,7 +43,9 @@ class PurePursuit(LateralLaw):
 
     name = "pure-pursuit"
 
-    DEFAULTS = {"lookahead_minimum": LOOKAHEAD_MINIMUM, "lookahead_gain": LOOKAHEAD_GAIN}
+    DEFAULTS = {"lookahead_minimum": LOOKAHEAD_MINIMUM, "lookahead_gain": LOOKAHEAD_GAIN,
+                "speed_proportional": SPEED_PROPORTIONAL, "speed_integral": SPEED_INTEGRAL,
+                "along_gain": ALONG_GAIN}
     UNITS = {"lookahead_minimum": "m", "lookahead_gain": "s"}
 
     def path(self, states):

@@ -28,6 +28,12 @@ CROSS_TRACK_GAIN = 4.0
 SOFTENING_SPEED = 0.1
 """v_soft [m/s], keeps the law finite at low speed; chosen by :func:`flatnr.comparison.tune`
 (the sweep's lowest value: its score changes by less than 10 % over 0.1-0.5 m/s)."""
+SPEED_PROPORTIONAL = 2.0
+"""k_p of its speed PI [1/s], chosen by :func:`flatnr.comparison.tune`."""
+SPEED_INTEGRAL = 1.0
+"""k_i of its speed PI [1/s²], chosen by :func:`flatnr.comparison.tune`."""
+ALONG_GAIN = 1.0
+"""k_s of its along-track correction [1/s], chosen by :func:`flatnr.comparison.tune`."""
 
 
 class Stanley(LateralLaw):
@@ -45,7 +51,9 @@ class Stanley(LateralLaw):
 
     name = "stanley"
 
-    DEFAULTS = {"cross_track_gain": CROSS_TRACK_GAIN, "softening_speed": SOFTENING_SPEED}
+    DEFAULTS = {"cross_track_gain": CROSS_TRACK_GAIN, "softening_speed": SOFTENING_SPEED,
+                "speed_proportional": SPEED_PROPORTIONAL, "speed_integral": SPEED_INTEGRAL,
+                "along_gain": ALONG_GAIN}
     UNITS = {"cross_track_gain": "1/s", "softening_speed": "m/s"}
 
     def path(self, states):
