@@ -296,3 +296,17 @@ def test_chosen_gains_are_the_constructors_defaults():
         if row["gain"] in parameters and not isinstance(row["value"], str):
             assert parameters[row["gain"]].default == row["value"], row
         assert row["tuned"] == (row["gain"] in comparison.GRIDS.get(row["controller"], {}))
+
+
+def test_a_recording_stores_the_load_and_warns_on_a_busy_machine(tmp_path, monkeypatch):
+    """The comparison's rows carry the load averages at its start and end, the recording
+    stores them, and writing warns when a load exceeds the cores."""
+    rows = comparison.compare(["lane-change"], ["nr"], core=False)
+    assert len(rows.load_average_start) == len(rows.load_average_end) == 3
+    monkeypatch.setattr("os.cpu_count", lambda: 1)
+    rows.load_average_start = [5.0, 5.0, 5.0]
+    with pytest.warns(UserWarning, match="load average reached .* on 1 cores"):
+        comparison.write(rows, {}, tmp_path / "x.json")
+    document = comparison.recorded(tmp_path / "x.json")
+    assert document["load_average_start"] == [5.0, 5.0, 5.0]
+    assert len(document["load_average_end"]) == 3

@@ -6,6 +6,7 @@ the machine and the date, the default gains, and the positions of the expensive 
 import json
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,11 +33,16 @@ STORED_EVERY = 5
 
 def document(rows):
     """The JSON document of a recording: ``machine`` (``flatnr.bench.machine``, with the
-    date), the loop's settings, the default gains (:func:`chosen_gains`) and the ``rows``
-    of :func:`compare` (non-finite numbers as null)."""
+    date and the load average when written), the load averages at the start and end of the
+    comparison (``load_average_start``, ``load_average_end``: the rows' own, None when
+    ``rows`` does not carry them), the loop's settings, the default gains
+    (:func:`chosen_gains`) and the ``rows`` of :func:`compare` (non-finite numbers as
+    null)."""
     from ..paper.benchmark import machine
 
     return {"machine": machine(), "command": "python -m flatnr compare",
+            "load_average_start": getattr(rows, "load_average_start", None),
+            "load_average_end": getattr(rows, "load_average_end", None),
             "control_period": CONTROL_PERIOD, "fine_step": FINE_STEP,
             "gains": [{key: list(value) if isinstance(value, tuple) else value
                        for key, value in row.items()} for row in chosen_gains()],
@@ -58,7 +64,9 @@ def write(rows, runs, output):
     """Write a recording: :func:`document` of ``rows`` as JSON to ``output``, and the
     positions (p_x, p_y) [m] every ``STORED_EVERY`` control instants of ``runs``
     (key → :class:`Run`) as compressed arrays of shape (2, count) next to it
-    (:func:`trajectories_path`). Both are written to a temporary file and renamed.
+    (:func:`trajectories_path`); a warning when the load average at the comparison's
+    start, at its end or now exceeds the number of cores. Both are written to a temporary
+    file and renamed.
 
     Returns
     -------
@@ -66,6 +74,14 @@ def write(rows, runs, output):
         ``output``.
     """
     output = Path(output)
+    loads = [load for load in (getattr(rows, "load_average_start", None),
+                               getattr(rows, "load_average_end", None), os.getloadavg())
+             if load is not None]
+    cores = os.cpu_count() or 1
+    if any(load[0] > cores for load in loads):
+        warnings.warn(f"the load average reached {max(load[0] for load in loads):.1f} on "
+                      f"{cores} cores while recording: the step times are not an idle "
+                      f"machine's; record again when the machine is quiet", stacklevel=2)
     output.parent.mkdir(parents=True, exist_ok=True)
     arrays = {key: result.states[::STORED_EVERY, :2].T.copy() for key, result in runs.items()}
     stored = trajectories_path(output)

@@ -7,6 +7,8 @@ the plant loop and the scores are :mod:`flatnr.comparison.loop`'s, the tuning sw
 :mod:`flatnr.comparison.recording`'s (their names are importable from here too).
 """
 
+import os
+
 from . import baselines
 from . import tasks as tracking_tasks
 from .loop import (
@@ -49,6 +51,14 @@ CONTROLLERS = ("nr", "pure-pursuit", "stanley", "lqr", "mpc", "nmpc")
 name."""
 
 
+class Rows(list):
+    """The rows of :func:`compare`, with the load averages (1, 5, 15 min) at its start and
+    end (``load_average_start``, ``load_average_end``), which a recording stores."""
+
+    load_average_start = None
+    load_average_end = None
+
+
 def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, keep=None):
     """Every controller on every task, without and with the task's limits.
 
@@ -67,7 +77,7 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, ke
 
     Returns
     -------
-    list of dict
+    Rows
         One row per (task, controller, limits): ``task``, ``controller``, ``limits``
         (bool), ``rms_error``, ``max_error`` [m], ``step_us_mean``, ``step_us_p99`` [µs],
         the other scores of :func:`metrics`, ``core_step_us`` (NR's rows), ``failure``,
@@ -78,7 +88,8 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, ke
         tracking_tasks.get_task(task)
     for controller in controllers:
         baselines.get(controller)
-    rows, total = [], len(names) * len(controllers) * 2
+    rows, total = Rows(), len(names) * len(controllers) * 2
+    rows.load_average_start = list(os.getloadavg())
     for task in names:
         for controller in controllers:
             core_time = (core_step_us(task) if core and controller == "nr" else None)
@@ -95,6 +106,7 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, ke
                 if progress is not None:
                     progress(len(rows), total, f"{task} {controller}"
                                                f"{' limited' if limited else ''}")
+    rows.load_average_end = list(os.getloadavg())
     return rows
 
 
@@ -121,7 +133,7 @@ def table(rows):
 
 __all__ = ["CHEAPER", "CONTROLLERS", "CONTROL_PERIOD", "DESCRIPTION", "DIVERGED",
            "FAILED_SOLVES", "FINE_STEP", "GRIDS", "METRICS", "OUTPUT", "RECORDED",
-           "Run", "STORED_CONTROLLERS", "STORED_EVERY", "TOLERANCE", "chosen_gains",
+           "Rows", "Run", "STORED_CONTROLLERS", "STORED_EVERY", "TOLERANCE", "chosen_gains",
            "compare", "core_step_us", "document", "json_value", "metrics",
            "plant_field", "recorded", "recorded_positions", "run", "side_by_side",
            "solver_counts", "step_times", "table", "trajectories_path",
