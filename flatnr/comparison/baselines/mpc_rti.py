@@ -53,8 +53,8 @@ class RealTimeIterationMPC(MPC):
             measured = states[:, 0] + data["e0"]
             guess_states = [measured]
             for j in range(self.N):
-                _, moved = self.discretised(guess_states[-1][:, None], inputs[:, j: j + 1])
-                guess_states.append(moved[:, 0])
+                guess_states.append(self._rk4(guess_states[-1][:, None],
+                                              inputs[:, j: j + 1])[:, 0])
             self.guess = np.array(guess_states).T, inputs.copy()
         guess_states, guess_inputs = self.guess
         if self.angle is not None:
@@ -84,7 +84,7 @@ class RealTimeIterationMPC(MPC):
         states, inputs = self._reference
         predicted = states + self.solution[:offset].reshape(N + 1, n).T
         moves = inputs[:, :N] + self.solution[offset:].reshape(N, m).T
-        _, last = self.discretised(predicted[:, -1:], moves[:, -1:])
+        last = self._rk4(predicted[:, -1:], moves[:, -1:])
         self.guess = (np.hstack([predicted[:, 1:], last]),
                       np.hstack([moves[:, 1:], moves[:, -1:]]))
         return command
