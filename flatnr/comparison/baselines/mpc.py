@@ -57,10 +57,14 @@ INPUT_WEIGHTS = (1.0, 1.0)
 POLISHING = True
 """OSQP polishes each solution: from the ADMM iterate it guesses the active constraints
 and solves that equality-constrained QP, so the applied input is the QP's solution to
-~1e-10 rather than to the tolerance."""
+~1e-10 rather than to the tolerance (unpolished, the inputs on the limited lane change move
+by up to 2e-3 at the tolerance 1e-5; polishing costs about a third of a step there)."""
 CHECK_TERMINATION = 25
 """OSQP tests its residuals against the tolerance every this many iterations (its
-default)."""
+default). Every 5 iterations, the warm-started solves of the limited lane change stop
+after ~18 instead of 25 iterations with the same polished inputs, but from a far start
+the outcome of some solves changes (one of 300 ends inaccurate on the line from 1 m off);
+the default is kept, with which the comparison is recorded."""
 STATUSES = {osqp.SolverStatus.OSQP_SOLVED: "solved",
             osqp.SolverStatus.OSQP_SOLVED_INACCURATE: "inaccurate",
             osqp.SolverStatus.OSQP_MAX_ITER_REACHED: "iteration_limit",
