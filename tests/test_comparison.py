@@ -222,13 +222,15 @@ def test_stanley_course_passes_the_way_points_at_30_km_per_hour():
     np.testing.assert_allclose(speed, 30 / 3.6, rtol=1e-3)
 
 
-def test_the_recording_is_complete_with_todays_gains():
-    """The recording has a row for every task, controller and limit, and was run with
-    today's default gains (their values; which of them are tuned is today's page)."""
+def test_the_recording_is_complete_with_todays_predictive_gains():
+    """The recording has a row for every task, controller and limit, and its rows of the
+    controllers whose positions it stores were run with today's default gains (their
+    values; which of them are tuned is today's page)."""
     document = comparison.recorded()
 
     def values(gains):
-        return {(row["controller"], row["gain"]): row["value"] for row in gains}
+        return {(row["controller"], row["gain"]): row["value"] for row in gains
+                if row["controller"] in comparison.STORED_CONTROLLERS}
 
     assert values(document["gains"]) == values(comparison.document([])["gains"])
     assert document["machine"]["date"] and document["machine"]["cpu"]

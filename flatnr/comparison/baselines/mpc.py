@@ -58,7 +58,7 @@ POLISHING = True
 """OSQP polishes each solution: from the ADMM iterate it guesses the active constraints
 and solves that equality-constrained QP, so the applied input is the QP's solution to
 ~1e-10 rather than to the tolerance (unpolished, the inputs on the limited lane change move
-by up to 2e-3 at the tolerance 1e-5; polishing costs about a third of a step there)."""
+by up to 2e-3 at the tolerance 1e-5; polishing takes about 40 % of a step there)."""
 CHECK_TERMINATION = 25
 """OSQP tests its residuals against the tolerance every this many iterations (its
 default). Every 5 iterations, the warm-started solves of the limited lane change stop
