@@ -143,7 +143,10 @@ def test_the_rule_takes_the_cheapest_within_the_tolerance():
 
 PENDING = {"mpc": "the rule picks N = 40, Q_p = 100, R = 0.1; the defaults (N = 60, "
                    "Q_p = 1000, R = 1) stay those of the recorded comparison until it is "
-                   "recorded again on an idle machine"}
+                   "recorded again on an idle machine",
+           "nmpc": "the rule picks N = 40, Q_p = 10000; the defaults (the MPC's, N = 60, "
+                   "Q_p = 1000) stay those of the recorded comparison until it is recorded "
+                   "again on an idle machine"}
 """Controllers whose defaults await a new recording of the comparison."""
 
 
