@@ -402,3 +402,10 @@ def side_by_side(task="lane-change", controllers=("nr", "mpc"), *, steps=300, re
                        "p99_us": float(np.percentile(microseconds, 99)),
                        "steps": len(microseconds)}
     return times
+
+
+def json_value(value):
+    """``value``, or None for a float that is not finite (JSON has no NaN)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -4,7 +4,6 @@ the machine and the date, the default gains, and the positions of the expensive 
 """
 
 import json
-import math
 import os
 import warnings
 from pathlib import Path
@@ -12,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from .loop import CONTROL_PERIOD, FINE_STEP
+from .loop import CONTROL_PERIOD, FINE_STEP, json_value
 from .tuning import chosen_gains
 
 RECORDED = Path(__file__).resolve().parents[2] / "comparison" / "results.json"
@@ -132,10 +131,3 @@ def recorded_positions(task, controller, limited, path=RECORDED):
                                                f"{key}")
         positions = stored[key]
     return np.arange(positions.shape[1]) * STORED_EVERY * CONTROL_PERIOD, positions
-
-
-def json_value(value):
-    """``value``, or None for a float that is not finite (JSON has no NaN)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import tasks as tracking_tasks
-from .loop import metrics, run
+from .loop import json_value, metrics, run
 
 TUNING = Path(__file__).resolve().parents[2] / "comparison" / "tuning.json"
 """The recorded sweeps (:func:`record_tuning`): every combination's score, which a rerun
@@ -127,8 +127,6 @@ def record_tuning(path=TUNING, names=None, *, progress=None):
     ``path``: ``tolerance``, the tuning ``tasks`` and, per controller, its ``grid`` and
     ``table`` (:func:`sweep`'s rows, non-finite scores as null). ``progress(name)`` is
     called before each sweep. Returns ``path``."""
-    from .recording import json_value
-
     path = Path(path)
     names = list(GRIDS) if names is None else list(names)
     document = (recorded_tuning(path) if path.is_file() else
