@@ -82,32 +82,61 @@ def test_flat_reference_matches_the_circle_closed_forms():
     np.testing.assert_allclose(inputs, 0.0, atol=1e-12)
 
 
+def bicycle_field(x, u):
+    """The bicycle's ẋ = f(x, u) by hand (wheelbase 2 m)."""
+    return np.array([x[3] * math.cos(x[2]), x[3] * math.sin(x[2]),
+                     x[3] / 2.0 * math.tan(x[4]), u[0], u[1]])
+
+
+def discretised(x_r, u_r):
+    """python-control's zero-order hold (dt = 0.02 s) of the finite-difference Jacobians of
+    :func:`bicycle_field` at (x_r, u_r)."""
+    h = 1e-6
+    A = np.column_stack([(bicycle_field(x_r + h * e, u_r) - bicycle_field(x_r - h * e, u_r))
+                         / (2 * h) for e in np.eye(5)])
+    B = np.column_stack([(bicycle_field(x_r, u_r + h * e) - bicycle_field(x_r, u_r - h * e))
+                         / (2 * h) for e in np.eye(2)])
+    discrete = control.c2d(control.ss(A, B, np.eye(5), 0), 0.02, method="zoh")
+    return discrete.A, discrete.B
+
+
 def test_lqr_linearisation_and_gain_against_finite_differences_and_c2d():
+    """The linearisation against finite differences and python-control's c2d; the gain
+    against a backward Riccati recursion written here over those discretisations for 5 s
+    ahead, started from P = Q (the recursion forgets its start: the gain is the
+    time-varying one)."""
     model = flatnr.bicycle.model
     reference = tracking_tasks.figure_eight(0.3)
     controller = LQR(model, reference, dt=0.02)
     x_r, u_r, A_d, B_d = controller.linearisation(3.0)
+    A, B = discretised(x_r, u_r)
+    np.testing.assert_allclose(A_d, A, atol=1e-7)
+    np.testing.assert_allclose(B_d, B, atol=1e-7)
+    flat = FlatReference(model, reference)
+    P, Q, R = controller.Q, controller.Q, controller.R
+    for k in range(250, -1, -1):
+        A, B = discretised(*flat.at(3.0 + 0.02 * k))
+        K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+        P = Q + A.T @ P @ (A - B @ K)
+    gain, _, _ = controller.gain(3.0)
+    np.testing.assert_allclose(gain, K, rtol=1e-6, atol=1e-6)
+    frozen, _, _ = control.dlqr(A, B, Q, R)
+    assert np.abs(gain - frozen).max() > 1e-3 * np.abs(frozen).max()
 
-    def f(x, u):
-        return np.array([x[3] * math.cos(x[2]), x[3] * math.sin(x[2]),
-                         x[3] / 2.0 * math.tan(x[4]), u[0], u[1]])
 
-    h = 1e-6
-    A = np.column_stack([(f(x_r + h * e, u_r) - f(x_r - h * e, u_r)) / (2 * h)
-                         for e in np.eye(5)])
-    B = np.column_stack([(f(x_r, u_r + h * e) - f(x_r, u_r - h * e)) / (2 * h)
-                         for e in np.eye(2)])
-    discrete = control.c2d(control.ss(A, B, np.eye(5), 0), 0.02, method="zoh")
-    np.testing.assert_allclose(A_d, discrete.A, atol=1e-7)
-    np.testing.assert_allclose(B_d, discrete.B, atol=1e-7)
-    K, _, _ = controller.gain(3.0)
-    expected, _, _ = control.dlqr(discrete.A, discrete.B, controller.Q, controller.R)
-    np.testing.assert_allclose(K, expected, rtol=1e-5, atol=1e-7)
+def test_lqr_on_a_line_is_the_stationary_lqr():
+    """Along a straight line the linearisation does not change: the time-varying gain is
+    python-control's dlqr of it."""
+    reference = flatnr.Reference.from_expressions([5 * flatnr.t, sp.Integer(0)], name="line")
+    controller = LQR(flatnr.bicycle.model, reference, dt=0.02)
+    gain, x_r, u_r = controller.gain(1.0)
+    expected, _, _ = control.dlqr(*discretised(x_r, u_r), controller.Q, controller.R)
+    np.testing.assert_allclose(gain, expected, rtol=1e-5, atol=1e-7)
 
 
 def test_registry_knows_every_controller_and_refuses_others():
     assert {"nr", "pure-pursuit", "stanley", "lqr"} <= set(baselines.available())
-    assert set(baselines.BASELINES) == set(comparison.CONTROLLERS)
+    assert set(comparison.CONTROLLERS) <= set(baselines.BASELINES)
     for name in ("nr", "pure-pursuit", "stanley", "lqr"):
         assert baselines.get(name).name == name
     with pytest.raises(flatnr.ParameterError, match="controller"):
@@ -151,3 +180,35 @@ def test_nr_step_is_the_vector_law_of_the_model():
                                            abs=1e-12)
         acceleration = float(np.clip(acceleration + acceleration_rate * 0.02, -0.5, 0.4))
         assert controller.acceleration == pytest.approx(acceleration, rel=1e-10, abs=1e-12)
+
+
+def test_pythonrobotics_stanley_law_by_hand():
+    """PythonRobotics' law on a course along the x axis: 1 m to its left, heading along it,
+    the front axle's offset is -1 m and the law steers right by atan(k/v); the target never
+    goes back along the course."""
+    from flatnr.comparison.baselines.stanley_pr import steering
+
+    course = np.array([np.arange(0.0, 50.0, 0.1), np.zeros(500), np.zeros(500)])
+    delta, index, error = steering((2.9, 1.0), 0.0, 4.0, course, 0, 0.5)
+    assert error == pytest.approx(-1.0)
+    assert delta == pytest.approx(-math.atan(0.5 / 4.0))
+    assert index == 29
+    assert steering((2.9, 1.0), 0.0, 4.0, course, 100, 0.5)[1] == 100
+
+
+def test_pythonrobotics_stanley_scenario():
+    """Their example: the course sampled near the way points, the end reached within
+    their 100 s near the course length over 30 km/h, the front axle within a metre of the
+    course after 5 s."""
+    from flatnr.comparison.baselines.stanley_pr import course_samples, scenario
+
+    course = course_samples()
+    for point in tracking_tasks.COURSE_POINTS[:-1]:
+        assert np.min(np.hypot(course[0] - point[0], course[1] - point[1])) < 0.1
+    result = scenario()
+    assert result["reached"]
+    length = tracking_tasks.stanley_course().length
+    assert length / (30 / 3.6) < result["end_time"] < length / (30 / 3.6) + 10
+    assert 0 < result["mean_cross_track_error"] < result["max_cross_track_error"] < 1.0
+    task = tracking_tasks.get_task("pythonrobotics-stanley")
+    assert task.initial[:3] == (0.0, 5.0, math.radians(20.0))

@@ -7,11 +7,14 @@ the plant loop and the scores are :mod:`flatnr.comparison.loop`'s, the tuning sw
 :mod:`flatnr.comparison.recording`'s (their names are importable from here too).
 """
 
+import os
+
 from . import baselines
 from . import tasks as tracking_tasks
 from .loop import (
     CONTROL_PERIOD,
     DIVERGED,
+    FAILED_SOLVES,
     FINE_STEP,
     METRICS,
     Run,
@@ -20,6 +23,7 @@ from .loop import (
     plant_field,
     run,
     side_by_side,
+    solver_counts,
     step_times,
 )
 from .recording import (
@@ -43,8 +47,16 @@ DESCRIPTION = ("Run flat NR, pure pursuit, Stanley, LQR, MPC and NMPC on the sam
 """The ``compare`` command's description."""
 
 CONTROLLERS = ("nr", "pure-pursuit", "stanley", "lqr", "mpc", "nmpc")
-"""The controllers :func:`compare` runs by default, by :data:`flatnr.baselines.BASELINES`
-name."""
+"""The controllers :func:`compare` runs by default (those of the recorded comparison), by
+:data:`flatnr.baselines.BASELINES` name; "mpc-rti" and "stanley-pr" run when named."""
+
+
+class Rows(list):
+    """The rows of :func:`compare`, with the load averages (1, 5, 15 min) at its start and
+    end (``load_average_start``, ``load_average_end``), which a recording stores."""
+
+    load_average_start = None
+    load_average_end = None
 
 
 def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, keep=None):
@@ -65,17 +77,19 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, ke
 
     Returns
     -------
-    list of dict
+    Rows
         One row per (task, controller, limits): ``task``, ``controller``, ``limits``
         (bool), ``rms_error``, ``max_error`` [m], ``step_us_mean``, ``step_us_p99`` [µs],
-        the other scores of :func:`metrics`, ``core_step_us`` (NR's rows), ``failure``.
+        the other scores of :func:`metrics`, ``core_step_us`` (NR's rows), ``failure``,
+        the solver's outcomes (:func:`flatnr.comparison.loop.solver_counts`).
     """
     names = list(tracking_tasks.tasks()) if tasks is None else list(tasks)
     for task in names:
         tracking_tasks.get_task(task)
     for controller in controllers:
         baselines.get(controller)
-    rows, total = [], len(names) * len(controllers) * 2
+    rows, total = Rows(), len(names) * len(controllers) * 2
+    rows.load_average_start = list(os.getloadavg())
     for task in names:
         for controller in controllers:
             core_time = (core_step_us(task) if core and controller == "nr" else None)
@@ -85,12 +99,14 @@ def compare(tasks=None, controllers=CONTROLLERS, *, progress=None, core=True, ke
                 mean, p99 = step_times(result)
                 rows.append({"task": task, "controller": controller, "limits": limited,
                              **scores, "step_us_mean": mean, "step_us_p99": p99,
-                             "core_step_us": core_time, "failure": result.failure})
+                             "core_step_us": core_time, "failure": result.failure,
+                             **solver_counts(result)})
                 if keep is not None:
                     keep(rows[-1], result)
                 if progress is not None:
                     progress(len(rows), total, f"{task} {controller}"
                                                f"{' limited' if limited else ''}")
+    rows.load_average_end = list(os.getloadavg())
     return rows
 
 
@@ -107,13 +123,18 @@ def table(rows):
                      f"{'yes' if row['limits'] else 'no':<8}{row['rms_error']:10.3g}"
                      f"{row['max_error']:10.3g}{row['rms_heading_error']:9.3g}"
                      f"{row['violations']:7.2f}{row['saturated']:7.2f}{step}"
-                     + (f"  FAILED: {row['failure']}" if row["failure"] else ""))
+                     + (f"  FAILED: {row['failure']}" if row["failure"] else "")
+                     + (f"  SOLVER FAILED in {row['failed_solves']:.0%} of {row['solves']} "
+                        f"solves ({row['iteration_limit']} at the iteration limit, "
+                        f"{row['inaccurate']} inaccurate, {row['infeasible']} infeasible)"
+                        if row.get("solver_failed") else ""))
     return "\n".join(lines)
 
 
 __all__ = ["CHEAPER", "CONTROLLERS", "CONTROL_PERIOD", "DESCRIPTION", "DIVERGED",
-           "FINE_STEP", "GRIDS", "METRICS", "OUTPUT", "RECORDED", "Run", "STORED_CONTROLLERS",
-           "STORED_EVERY", "TOLERANCE", "chosen_gains", "compare", "core_step_us", "document",
-           "json_value", "metrics", "plant_field", "recorded", "recorded_positions", "run",
-           "side_by_side", "step_times", "table", "trajectories_path", "trajectory_key",
-           "tune", "write"]
+           "FAILED_SOLVES", "FINE_STEP", "GRIDS", "METRICS", "OUTPUT", "RECORDED",
+           "Rows", "Run", "STORED_CONTROLLERS", "STORED_EVERY", "TOLERANCE", "chosen_gains",
+           "compare", "core_step_us", "document", "json_value", "metrics",
+           "plant_field", "recorded", "recorded_positions", "run", "side_by_side",
+           "solver_counts", "step_times", "table", "trajectories_path",
+           "trajectory_key", "tune", "write"]

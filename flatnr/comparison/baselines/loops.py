@@ -21,11 +21,11 @@ from .base import Baseline, check_reference, gain
 SERVO_TIME_CONSTANT = 0.05
 """τ_δ [s] of the steering servo ω_δ = (δ_cmd - δ)/τ_δ shared by the steering-angle laws."""
 SPEED_PROPORTIONAL = 2.0
-"""k_p of the speed PI [1/s]."""
+"""k_p of the speed PI [1/s], set by hand (pure pursuit and Stanley tune their own)."""
 SPEED_INTEGRAL = 0.5
-"""k_i of the speed PI [1/s²]."""
+"""k_i of the speed PI [1/s²], set by hand."""
 ALONG_GAIN = 0.5
-"""k_s of the along-track correction of the speed target [1/s]."""
+"""k_s of the along-track correction of the speed target [1/s], set by hand."""
 SEARCH_BEHIND = 2.0
 """How far before the reference's current time the nearest path point is searched [s]."""
 SEARCH_AHEAD = 4.0
@@ -180,10 +180,13 @@ class Samples:
         ``evaluate(times)`` → array of shape (rows, len(times)).
     spacing : float
         The grid's spacing [s].
+    angle : int, optional
+        A row holding an unwrapped angle [rad]: each chunk is moved by the multiple of 2π
+        that continues the one before.
     """
 
-    def __init__(self, evaluate, spacing):
-        self.evaluate, self.spacing = evaluate, spacing
+    def __init__(self, evaluate, spacing, *, angle=None):
+        self.evaluate, self.spacing, self.angle = evaluate, spacing, angle
         self.values = None
 
     def index(self, time):
@@ -198,13 +201,20 @@ class Samples:
         if last >= have:
             count = max(last + 1, have + round(PATH_CHUNK / self.spacing))
             more = self.evaluate(np.arange(have, count) * self.spacing)
+            if self.values is not None and self.angle is not None:
+                more[self.angle] += 2 * math.pi * round(
+                    (self.values[self.angle, -1] - more[self.angle, 0]) / (2 * math.pi))
             self.values = more if self.values is None else np.hstack([self.values, more])
         return self.values[:, first: last + 1]
 
+    def first(self, time):
+        """The index of the first grid time at or after ``time`` [s] (0 before 0)."""
+        return max(math.ceil(time / self.spacing - 1e-9), 0)
+
     def window(self, time, behind, ahead):
         """The values at the grid times in [``time`` - ``behind``, ``time`` + ``ahead``]."""
-        first = max(math.ceil((time - behind) / self.spacing - 1e-9), 0)
-        return self.span(first, math.floor((time + ahead) / self.spacing + 1e-9))
+        return self.span(self.first(time - behind),
+                         math.floor((time + ahead) / self.spacing + 1e-9))
 
 
 class LateralLaw(Baseline):
