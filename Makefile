@@ -15,7 +15,7 @@ SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
 EXECUTED := _build/executed
 
 .PHONY: book test nbval unit unit-and-notebooks other-notebooks half-of-notebooks \
-	other-half rendered-book packaging
+	other-half rendered-book packaging browser unit-beside-browser
 
 $(STAMP): environment.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -52,6 +52,15 @@ NBVAL := --nbval-lax --nbval-current-env --nbval-cell-timeout=300 \
 # them about equally long (the durations are printed at the end of each).
 BESIDE_UNIT := notebooks/09_performance.ipynb
 OTHER_NOTEBOOKS := $(filter-out $(BESIDE_UNIT),$(sort $(wildcard notebooks/*.ipynb)))
+# A core is free beside the strict build (the packaging test beside it is shorter) and
+# beside the browser test: these unit tests run there instead of beside the notebooks,
+# from a cache of generated code the notebooks have filled. Move files between the
+# three lists to keep each stage's two processes about equally long.
+UNIT_BESIDE_BUILD := tests/test_kernels.py tests/test_figures.py
+UNIT_BESIDE_BROWSER := tests/test_tracking_error.py tests/test_safety.py tests/test_barriers.py \
+	tests/test_real_conditions.py tests/test_control_systems.py
+# The property tests replay the same examples every run, fewer of them (tests/conftest.py).
+HYPOTHESIS := --hypothesis-profile=ci
 
 # make book splits the notebooks into two halves of about equal length.
 HALF := notebooks/16_errata.ipynb notebooks/05_equivalence.ipynb notebooks/03_root_loci.ipynb \
@@ -66,6 +75,7 @@ other-half: $(STAMP)
 
 unit-and-notebooks: $(STAMP)
 	$(BIN)/python -m pytest tests --ignore=tests/browser --ignore=tests/test_packaging.py \
+		$(addprefix --ignore=,$(UNIT_BESIDE_BUILD) $(UNIT_BESIDE_BROWSER)) $(HYPOTHESIS) \
 		$(NBVAL) $(BESIDE_UNIT) --durations=5
 
 other-notebooks: $(STAMP)
@@ -90,20 +100,27 @@ export CACHE_CONFIG
 
 # Each notebook is executed once, by nbval; the strict build then renders the outputs nbval
 # stored instead of executing the notebooks again, and the browser test opens that site.
-# The unit tests run beside nbval (two processes, see BESIDE_UNIT), the output of each
+# The unit tests run beside nbval (two processes, see BESIDE_UNIT), beside the build and
+# beside the browser test (UNIT_BESIDE_BUILD, UNIT_BESIDE_BROWSER), the output of each
 # printed whole when it ends; a step that fails stops the run before the next one.
 test: $(STAMP) $(CHROMIUM)
 	$(BIN)/ruff check flatnr tests notebooks/conftest.py
 	rm -rf $(EXECUTED)
 	$(MAKE) --no-print-directory -j2 --output-sync=target unit-and-notebooks other-notebooks
 	$(MAKE) --no-print-directory -j2 --output-sync=target rendered-book packaging
-	$(BIN)/python -m pytest tests/browser
+	$(MAKE) --no-print-directory -j2 --output-sync=target browser unit-beside-browser
 
 # The strict build of what nbval stored, beside the packaging test (a clean pip install in
-# a new virtual environment, mostly waiting on pip).
+# a new virtual environment) and the unit tests of UNIT_BESIDE_BUILD.
 rendered-book: $(STAMP)
 	$(BIN)/python -c "$$CACHE_CONFIG" $(EXECUTED)
 	$(BIN)/jupyter-book build . --config $(EXECUTED)/_config.yml --all -W -n --keep-going
 
 packaging: $(STAMP)
-	$(BIN)/python -m pytest tests/test_packaging.py
+	$(BIN)/python -m pytest tests/test_packaging.py $(UNIT_BESIDE_BUILD) $(HYPOTHESIS) --durations=5
+
+browser: $(STAMP) $(CHROMIUM)
+	$(BIN)/python -m pytest tests/browser
+
+unit-beside-browser: $(STAMP)
+	$(BIN)/python -m pytest $(UNIT_BESIDE_BROWSER) $(HYPOTHESIS) --durations=5
