@@ -188,8 +188,11 @@ def test_tracking_error_helper(runs):
 
 
 def test_write_all_writes_every_figure(tmp_path, runs):
+    """Every figure in every format; the scenarios not given as runs are simulated first."""
+    given = {name: runs[name] for name in ("unicycle-sine", "unicycle-spiral")}
+    simulated = [name for name in figures.SCENARIOS if name not in given]
     events = []
-    paths = figures.write_all(tmp_path / "out", runs=runs,
+    paths = figures.write_all(tmp_path / "out", runs=given, t_final=1.0,
                               progress=lambda *event: events.append(event))
     assert len(paths) == 2 * len(PAPER_LABELS)
     assert sorted(p.name for p in paths) == sorted(f"{name}.{ext}" for name in PAPER_LABELS
@@ -198,19 +201,12 @@ def test_write_all_writes_every_figure(tmp_path, runs):
         data = path.read_bytes()
         assert len(data) > 5000, path
         assert data.startswith(b"%PDF" if path.suffix == ".pdf" else b"\x89PNG"), path
-    assert [done for done, _, _ in events] == list(range(1, len(PAPER_LABELS) + 1))
-    assert {total for _, total, _ in events} == {len(PAPER_LABELS)}
+    total = len(simulated) + len(PAPER_LABELS)
+    assert [done for done, _, _ in events] == list(range(1, total + 1))
+    assert {count for _, count, _ in events} == {total}
+    assert [message for _, _, message in events[:len(simulated)]] == [
+        f"simulated {name}" for name in simulated]
     assert plt.get_fignums() == []                    # every figure closed after saving
-
-
-def test_write_all_simulates_when_not_given_runs(tmp_path):
-    events = []
-    paths = figures.write_all(tmp_path, formats=("png",), t_final=1.0,
-                              progress=lambda *event: events.append(event))
-    assert len(paths) == len(PAPER_LABELS)
-    assert all(p.stat().st_size > 0 for p in paths)
-    assert len(events) == len(figures.SCENARIOS) + len(PAPER_LABELS)
-    assert events[0][2] == "simulated unicycle-sine" and events[-1][0] == events[-1][1]
 
 
 @pytest.mark.parametrize("call, parameter, mentioned", [
