@@ -15,6 +15,7 @@ from numpy.testing import assert_allclose
 
 import flatnr
 from flatnr import cache, kernels
+from flatnr.simulation import batch
 from flatnr.simulation.run import SINGULAR_TOLERANCE, _initial_state
 
 HORIZON = 2.0
@@ -116,6 +117,26 @@ def test_batch_summaries_equal_single_runs():
     assert stopped.diverged[0] and stopped.failure_time[0] == pytest.approx(caught.value.time)
     assert stopped.singular[0] == ("singular set" in str(caught.value))
     assert np.isnan(stopped.final_error[0])
+
+
+@pytest.mark.parametrize("options", [{}, {"limits": {"a": (-3.0, 3.0)}, "noise": {"px": 0.01},
+                                      "delay": 0.002, "seed": 3}], ids=["free", "real"])
+def test_parallel_batch_is_the_serial_one(monkeypatch, options):
+    """A small batch runs the single-run loop one run after the other, a larger one the
+    parallel kernel: the same summaries, stopped runs included."""
+    call = dict(alpha=[30.0, 20.0, 30.0, 3000.0], T=[0.8, 0.8, 0.6, 0.8], t_final=4.0,
+                after=1.0, px0=[-12.0, -10.0, -12.0, -12.0], **options)
+    serial = flatnr.simulate_batch("bicycle", "spiral", **call)
+    monkeypatch.setattr(batch, "SERIAL_RUNS", 0)
+    parallel = flatnr.simulate_batch("bicycle", "spiral", **call)
+    assert serial.diverged.any() and not serial.diverged.all()
+    for name in ("final_error", "max_error", "diverged", "singular", "failure_time"):
+        assert_allclose(getattr(parallel, name), getattr(serial, name), rtol=0, atol=0,
+                        err_msg=name)
+    if options:
+        assert serial.saturated.keys() == parallel.saturated.keys()
+        for name, seconds in serial.saturated.items():
+            assert_allclose(parallel.saturated[name], seconds, rtol=0, atol=0, err_msg=name)
 
 
 @pytest.mark.parametrize("arguments, parameter", [

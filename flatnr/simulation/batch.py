@@ -61,6 +61,9 @@ class BatchSummary:
 
 _BLOCK_BYTES = 64e6
 """Memory for the tabulated r(t_n + T) of one block of horizons."""
+SERIAL_RUNS = 8
+"""A batch of at most this many runs goes through the compiled single-run loop, one run after
+the other (the same results): compiling the parallel kernel would cost more than it saves."""
 
 
 def _chunk(model, reference, chunk, dt, t_final, controller, after, options):
@@ -75,6 +78,31 @@ def _chunk(model, reference, chunk, dt, t_final, controller, after, options):
 
 _RESULTS = ("final_error", "max_error", "diverged", "singular", "failure_time")
 """The fields of a BatchSummary that the runs of a chunk give."""
+
+
+def _serial(euler, z0, blocks, block, alpha, T, dt, r, start, tolerance, parameters, status,
+            index, final, worst, last):
+    """The generated ``batch`` (:mod:`flatnr.kernels`), one run after the other."""
+    samples = np.empty((0, z0.shape[1]))
+    crossings = np.empty(0, dtype=np.int64)
+    for i in range(z0.shape[0]):
+        status[i], index[i], _, final[i], worst[i] = euler(
+            z0[i], blocks[block[i]], r, start, alpha[i], T[i], dt, tolerance, parameters,
+            samples, crossings, last[i])
+
+
+def _serial_real(real, z0, blocks, block, alpha, T, dt, r, start, tolerance, parameters,
+                 plant_parameters, low, high, windup, sigma, seeds, delay, status, index, final,
+                 worst, last, saturated):
+    """The generated ``batch_real`` (:mod:`flatnr.kernels`), one run after the other."""
+    samples = np.empty((0, z0.shape[1]))
+    applied = np.empty((0, 0))                 # like ``samples``: empty, nothing is kept
+    crossings = np.empty(0, dtype=np.int64)
+    for i in range(z0.shape[0]):
+        status[i], index[i], _, final[i], worst[i] = real(
+            z0[i], blocks[block[i]], r, start, alpha[i], T[i], dt, tolerance, parameters,
+            plant_parameters, low, high, windup, sigma, seeds[i], delay, samples, applied,
+            saturated[i], crossings, last[i])
 
 
 def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, controller="flat",
@@ -105,7 +133,9 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         Initial values by keyword, as in :func:`flatnr.simulate`.
 
     All of ``alpha``, ``T`` and the initial values are broadcast together to one
-    value per run; r(t_n + T) is tabulated once per distinct T.
+    value per run; r(t_n + T) is tabulated once per distinct T. Up to
+    :data:`SERIAL_RUNS` runs go one after the other through the compiled single-run loop
+    (with the same results), so that a small batch compiles no parallel kernel.
 
     Returns
     -------
@@ -212,17 +242,25 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
                    np.empty((len(members), len(chain.z))))
         grids = blocks.reshape(len(chosen), steps + 1, chain.m)
         if seeds is None:
-            kernel.batch(z0[members], grids, block[members] - first, alpha[members],
+            call = (z0[members], grids, block[members] - first, alpha[members],
                          T[members], dt, r, start, SINGULAR_TOLERANCE,
                          model.numeric.parameter_array, *outputs)
+            if runs > SERIAL_RUNS:
+                kernel.batch(*call)
+            else:
+                _serial(kernel.euler, *call)
         else:
             saturation = np.zeros((len(members), len(conditions.low)), dtype=np.int64)
-            kernel.batch_real(z0[members], grids, block[members] - first, alpha[members],
-                              T[members], dt, r, start, SINGULAR_TOLERANCE,
-                              model.numeric.parameter_array, target.numeric.parameter_array,
-                              conditions.low, conditions.high, conditions.windup,
-                              conditions.sigma, seeds[members], conditions.delay, *outputs,
-                              saturation)
+            call = (z0[members], grids, block[members] - first, alpha[members],
+                         T[members], dt, r, start, SINGULAR_TOLERANCE,
+                         model.numeric.parameter_array, target.numeric.parameter_array,
+                         conditions.low, conditions.high, conditions.windup,
+                         conditions.sigma, seeds[members], conditions.delay, *outputs,
+                         saturation)
+            if runs > SERIAL_RUNS:
+                kernel.batch_real(*call)
+            else:
+                _serial_real(kernel.real, *call)
             counts[members] = saturation
         for array, output in zip((status, index, final, worst, last), outputs, strict=True):
             array[members] = output
