@@ -17,9 +17,12 @@ EXECUTED := _build/executed
 .PHONY: book test nbval unit unit-and-notebooks other-notebooks half-of-notebooks \
 	other-half rendered-book packaging browser unit-beside-browser
 
+# --no-compile: Python writes the bytecode of the modules it imports on first use instead of
+# pip compiling every installed file (about 45 s of CPU less; the first imports take ~7 s more).
 $(STAMP): environment.txt pyproject.toml
 	python3 -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r environment.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile \
+		-r environment.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
