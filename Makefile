@@ -53,7 +53,7 @@ NBVAL := --nbval-lax --nbval-current-env --nbval-cell-timeout=300 \
 # make test runs two pytest processes side by side, one per core: the unit tests with
 # the notebooks below, and the other notebooks. Move notebooks between the two to keep
 # them about equally long (the durations are printed at the end of each).
-BESIDE_UNIT := notebooks/09_performance.ipynb
+BESIDE_UNIT := notebooks/09_performance.ipynb notebooks/05_equivalence.ipynb
 OTHER_NOTEBOOKS := $(filter-out $(BESIDE_UNIT),$(sort $(wildcard notebooks/*.ipynb)))
 # A core is free beside the strict build (the packaging test beside it is shorter) and
 # beside the browser test: these unit tests run there instead of beside the notebooks,
