@@ -5,8 +5,8 @@ One module per command, each with ``HELP``, ``DESCRIPTION``, ``add_arguments(par
 ``main(arguments)``: :mod:`~flatnr.cli.simulate` runs one closed loop of §V and summarises
 it, optionally writing the samples as CSV and the trajectory as a figure;
 :mod:`~flatnr.cli.figures` regenerates every paper figure; :mod:`~flatnr.cli.bench` runs
-:func:`flatnr.bench.run` and writes its table; :mod:`~flatnr.cli.cache` shows or clears
-:mod:`flatnr.cache`; :mod:`~flatnr.cli.compare` runs NR against the baselines. Beside them,
+:func:`flatnr.paper.benchmark.run` and writes its table; :mod:`~flatnr.cli.cache` shows or clears
+:mod:`flatnr.system.cache`; :mod:`~flatnr.cli.compare` runs NR against the baselines. Beside them,
 the parts of ``simulate``: :mod:`~flatnr.cli.loading` (MODEL as ``FILE.py:NAME``),
 :mod:`~flatnr.cli.initial` (the initial values), :mod:`~flatnr.cli.conditions` (limits,
 noise, delay, barriers, the CommonRoad plant), :mod:`~flatnr.cli.csv_format`,

@@ -124,10 +124,10 @@ def run(controller, task, *, limits=None, dt=CONTROL_PERIOD, fine_step=FINE_STEP
     Parameters
     ----------
     controller : str or object
-        A name of :data:`flatnr.baselines.BASELINES`, or a controller instance with the
+        A name of :data:`flatnr.comparison.baselines.BASELINES`, or a controller instance with the
         baselines' interface.
     task : Task or str
-        A :mod:`flatnr.tracking_tasks` task or the name of a scored one.
+        A :mod:`flatnr.comparison.tasks` task or the name of a scored one.
     limits : dict, bool or None
         The actuator limits (``{"a": (low, high) [m/s²], "omega_delta": … [rad/s],
         "delta": … [rad]}``), True for the task's own, None or False for none.
@@ -260,7 +260,7 @@ def metrics(result):
         ``rms_acceleration`` [m/s²], ``rms_steering_rate`` [rad/s]: of the applied inputs
         (the control effort); ``violations``: the fraction of control periods in which the
         controller asked for an input outside the task's limits (in a limited run a
-        controller that clips its own command, as all of :mod:`flatnr.baselines` do, has
+        controller that clips its own command, as all of :mod:`flatnr.comparison.baselines` do, has
         none; the plant clips what one lets through); ``exceeded``: the number of samples
         at which the applied inputs or δ lie outside the applied limits (0 by
         construction); ``saturated``: the fraction of
@@ -372,7 +372,7 @@ def side_by_side(task="lane-change", controllers=("nr", "mpc"), *, steps=300, re
     ----------
     task : Task or str
     controllers : sequence of str
-        Names of :data:`flatnr.baselines.BASELINES`.
+        Names of :data:`flatnr.comparison.baselines.BASELINES`.
     steps, repeats : int
     limits : bool
         Run with the task's limits.

@@ -48,7 +48,7 @@ DESCRIPTION = ("Run flat NR, pure pursuit, Stanley, LQR, MPC and NMPC on the sam
 
 CONTROLLERS = ("nr", "pure-pursuit", "stanley", "lqr", "mpc", "nmpc")
 """The controllers :func:`compare` runs by default (those of the recorded comparison), by
-:data:`flatnr.baselines.BASELINES` name; "mpc-rti" and "stanley-pr" run when named."""
+:data:`flatnr.comparison.baselines.BASELINES` name; "mpc-rti" and "stanley-pr" run when named."""
 
 
 class Rows(list):

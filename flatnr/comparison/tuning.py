@@ -63,7 +63,7 @@ def sweep(name, grid=None, *, tasks=None):
     grid : dict, optional
         Gain name → values (default ``GRIDS[name]``).
     tasks : sequence of Task, optional
-        Default :func:`flatnr.tracking_tasks.tuning_tasks`.
+        Default :func:`flatnr.comparison.tasks.tuning_tasks`.
 
     Returns
     -------

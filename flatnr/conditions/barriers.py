@@ -31,7 +31,7 @@ for all of them; a QP solver (e.g. OSQP) gives that, outside the compiled core.
 The filtered law is a sympy Matrix of u̇_d (u̇_d = ∂u_d/∂ỹ·ỹ̇ + ∂u_d/∂ν·ν̇_safe, §III-C) in
 z, r_i = r_i(t+T), α, T and the model's parameters, so that
 ``model.with_controller(filtered_name("flat"), law)`` runs it in the compiled Euler core
-of :mod:`flatnr.kernels` (sympy's Max prints as ``max``, which numba compiles).
+of :mod:`flatnr.simulation.kernels` (sympy's Max prints as ``max``, which numba compiles).
 
 No maintained library derives HOCBFs on a flat chain symbolically; this module is
 written by hand.

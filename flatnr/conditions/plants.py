@@ -5,7 +5,7 @@ Here the controller and the plant are apart: :class:`Conditions` holds what lies
 them (input and state limits, the anti-windup of the controller's integrators, Gaussian
 measurement noise, an actuation delay) and the plant, which is the controller's model, a
 :class:`flatnr.FlatModel` with other parameters or another declaration of the same states
-and inputs (both run in the compiled core, :func:`flatnr.kernels.real`), or a
+and inputs (both run in the compiled core, :func:`flatnr.simulation.kernels.real`), or a
 :class:`Plant`: any ``f(t, x, u)`` with maps from its state to the controller's and from
 the controller's inputs to its own, run by :func:`python_loop` (plain Python: slow, and
 exactly the compiled loop's scheme).
@@ -29,7 +29,7 @@ integrators, the bicycle's ``a``, the unicycle's ``v``):
    delay it forgets the inputs still in the buffer).
 
 No maintained library runs an NR controller under these conditions in a compiled loop;
-this module and :func:`flatnr.kernels.real` are written by hand.
+this module and :func:`flatnr.simulation.kernels.real` are written by hand.
 """
 
 import inspect
@@ -243,7 +243,8 @@ def conditions(model, dt, *, limits=None, windup="none", noise=None, seed=None, 
 
 def check_start(model, conditions, z0):
     """ParameterError naming the initial value of a limited state that starts outside its
-    limits (the plant could never have been there; :func:`flatnr.barriers.check_start` refuses
+    limits (the plant could never have been there; :func:`flatnr.conditions.barriers.check_start`
+    refuses
     a start outside a barrier's safe set the same way)."""
     offset = len(model.inputs)
     for name, index in conditions.limited.items():

@@ -69,7 +69,7 @@ def to_nlsys(model, reference, alpha, T, *, controller="flat", name=None):
     T : float
         The prediction horizon T > 0 [s].
     controller : str
-        One of :data:`flatnr.controllers.CONTROLLERS`, or a law the model was given by
+        One of :data:`flatnr.system.controllers.CONTROLLERS`, or a law the model was given by
         :meth:`FlatModel.with_controller`.
     name : str, optional
         The system's name (default: the model's).

@@ -8,7 +8,7 @@ are (v_δ, a_long): the steering rate [rad/s] and the longitudinal acceleration 
 ST clips its inputs to the vehicle's limits itself (and switches to a kinematic model below
 0.1 m/s).
 
-The controller model is the flat dynamic bicycle of §IV-B (:mod:`flatnr.bicycle`; state
+The controller model is the flat dynamic bicycle of §IV-B (:mod:`flatnr.models.bicycle`; state
 (p_x, p_y, θ, v, δ), inputs (a, ω_δ), flat output the rear axle) with the wheelbase
 l = l_f + l_r of the vehicle (:func:`controller_model`). :func:`measure` maps the ST state
 to the bicycle's state: the rear axle is l_r behind the centre of gravity along the

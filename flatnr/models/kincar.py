@@ -7,7 +7,7 @@ speed v [m/s] of the rear axle and the front-wheel steering angle δ [rad]:
 
 with the wheelbase l = 3 m (the example's ``wheelbase`` default). The flat output is the
 rear-axle position (x, y), as in the example. Φ is not declared: flatnr derives it
-(θ = atan2(ẏ, ẋ), v = ‖(ẋ, ẏ)‖, δ from the curvature; :mod:`flatnr.derivation`), extends
+(θ = atan2(ẏ, ẋ), v = ‖(ẋ, ẏ)‖, δ from the curvature; :mod:`flatnr.system.derivation`), extends
 v once and finds the chain order k = 0 with z = (x, y, θ, v) split into x_d = (x, y) and
 u_d = (θ, v), so every NR controller of §III applies; the controls are u̇_d = (θ̇, v̇)
 (§III, §III-C). v is declared positive: the car drives forward (the example's

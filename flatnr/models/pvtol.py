@@ -66,7 +66,7 @@ def with_python_control_inputs():
 
 
 def damped_plant(x0, *, damping=DAMPING):
-    """The quadrotor with damping c as a :class:`flatnr.plants.Plant` driven by (F₁, f).
+    """The quadrotor with damping c as a :class:`flatnr.conditions.plants.Plant` driven by (F₁, f).
 
     Parameters
     ----------

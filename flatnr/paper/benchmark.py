@@ -9,7 +9,7 @@ two implementations measured side by side in the same process:
 * python-control: the same closed loop as a discrete-time ``control.nlsys`` whose
   update is the Euler step z + dt F(z, u), with u = r(t_n + T) as the input signal,
   run by ``input_output_response`` (the same scheme, step for step);
-* the plain-Python loop (:func:`flatnr.kernels.python_euler`, the reference the
+* the plain-Python loop (:func:`flatnr.simulation.kernels.python_euler`, the reference the
   compiled core is pinned against).
 
 And, each in fresh processes: code generation and compilation with an empty cache
@@ -18,7 +18,7 @@ And, each in fresh processes: code generation and compilation with an empty cach
 line end to end (``simulate bicycle sine --csv F --plot G``, at most 3 s); a batch of
 1000 runs; µs per compiled step; and the real-conditions target: 10 000 runs of 20 s of
 the bicycle on the spiral with measurement noise and the BMW 320i's limits
-(:mod:`flatnr.commonroad`) by :func:`flatnr.simulate_batch`, with one and with two
+(:mod:`flatnr.models.commonroad`) by :func:`flatnr.simulate_batch`, with one and with two
 workers (the threads of its compiled batch kernel), at most 60 s with two and a
 near-linear speed-up (at least 1.7× from one to two). ``python -m flatnr bench`` writes the table as
 JSON under ``out/`` (the recorded table in ``bench/results.json`` changes only with
@@ -338,7 +338,7 @@ def per_step(model_name, controller, repeats):
 
 def real_limits():
     """The BMW 320i's limits on the bicycle's inputs and steering angle
-    (:func:`flatnr.commonroad.limits` without the speed range)."""
+    (:func:`flatnr.models.commonroad.limits` without the speed range)."""
     from ..models import commonroad
 
     return {name: value for name, value in commonroad.limits().items() if name != "v"}

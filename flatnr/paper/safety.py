@@ -1,5 +1,6 @@
 """The two safety scenarios of the senior author's MATLAB code, with the HOCBF filter of
-:mod:`flatnr.barriers` on the rear-axle kinematic bicycle (:mod:`flatnr.kinematic_bicycle`).
+:mod:`flatnr.conditions.barriers` on the rear-axle kinematic bicycle
+(:mod:`flatnr.models.kinematic_bicycle`).
 
 Both run the "flat" NR law (k = 1: ν = ÿ, ν̇ = y^(3)) with α = 5 and forward Euler,
 dt = 0.01 s, from a start that satisfies ψ_0, ψ_1, ψ_2 >= 0:
@@ -93,7 +94,8 @@ class Scenario:
 
     @cached_property
     def filtered_model(self):
-        """The model with the "flat+barrier" law (:func:`flatnr.barriers.filtered_model`)."""
+        """The model with the "flat+barrier" law
+        (:func:`flatnr.conditions.barriers.filtered_model`)."""
         return barrier_filter.filtered_model(self.model, self.barriers, "flat")
 
 
@@ -193,7 +195,7 @@ def run(scenario, filtered=True):
     -------
     flatnr.simulation.Simulation
         Its ``controller`` is "flat+barrier" or "flat"; with the filter, its ``barrier``
-        holds h(t) (:func:`flatnr.barriers.values`).
+        holds h(t) (:func:`flatnr.conditions.barriers.values`).
     """
     scenario = get_scenario(scenario)
     if not isinstance(filtered, bool):

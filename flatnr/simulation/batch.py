@@ -84,7 +84,7 @@ _RESULTS = ("final_error", "max_error", "diverged", "singular", "failure_time")
 
 def _serial(euler, z0, blocks, block, alpha, T, dt, r, start, tolerance, parameters, status,
             index, final, worst, last):
-    """The generated ``batch`` (:mod:`flatnr.kernels`), one run after the other."""
+    """The generated ``batch`` (:mod:`flatnr.simulation.kernels`), one run after the other."""
     samples = np.empty((0, z0.shape[1]))
     crossings = np.empty(0, dtype=np.int64)
     for i in range(z0.shape[0]):
@@ -96,7 +96,7 @@ def _serial(euler, z0, blocks, block, alpha, T, dt, r, start, tolerance, paramet
 def _serial_real(real, z0, blocks, block, alpha, T, dt, r, start, tolerance, parameters,
                  plant_parameters, low, high, windup, sigma, seeds, delay, status, index, final,
                  worst, last, saturated):
-    """The generated ``batch_real`` (:mod:`flatnr.kernels`), one run after the other."""
+    """The generated ``batch_real`` (:mod:`flatnr.simulation.kernels`), one run after the other."""
     samples = np.empty((0, z0.shape[1]))
     applied = np.empty((0, 0))                 # like ``samples``: empty, nothing is kept
     crossings = np.empty(0, dtype=np.int64)
@@ -128,10 +128,10 @@ def simulate_batch(model, reference, *, alpha, T, dt=1e-3, t_final=100.0, contro
         (``numpy.random.SeedSequence(seed).generate_state(runs)``).
     executor : concurrent.futures.Executor, optional
         None runs here; otherwise chunks of runs go through ``executor.map``
-        (:func:`flatnr.montecarlo.run_chunks`), with the same results.
+        (:func:`flatnr.simulation.montecarlo.run_chunks`), with the same results.
     chunk : int, optional
         Runs per chunk with an executor (default: about
-        :data:`flatnr.montecarlo.CHUNKS` chunks).
+        :data:`flatnr.simulation.montecarlo.CHUNKS` chunks).
     **initial : float or array_like, shape (runs,)
         Initial values by keyword, as in :func:`flatnr.simulate`.
 

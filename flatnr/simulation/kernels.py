@@ -1,9 +1,9 @@
 """The compiled Euler core, generated from a FlatModel declaration (§V's scheme).
 
-:meth:`flatnr.numeric.NumericModel.parts` lambdifies the pieces of ż = F(z, r(t+T))
+:meth:`flatnr.system.numeric.NumericModel.parts` lambdifies the pieces of ż = F(z, r(t+T))
 with sympy (math module, cse): the controller's u̇_d, the inputs, the dynamics f(x, u),
 the rates of the extended inputs and the singular product of ∂g/∂u_d. Their sources
-are written with a forward-Euler loop into a module of the cache (:mod:`flatnr.cache`:
+are written with a forward-Euler loop into a module of the cache (:mod:`flatnr.system.cache`:
 named by the hash of its text, verified before it is imported) and compiled by numba
 with ``cache=True``; the machine code is reused between processes. The same pieces,
 with the plant's f(x, u) apart from the controller's model, make the loop under real
@@ -361,7 +361,7 @@ def _real_source(model, controller, plant):
 
 def _model_source(model, controller):
     """``field``, ``controls``, ``inputs``, ``dynamics``, ``extension`` and ``singular``
-    (:meth:`flatnr.numeric.NumericModel.parts`, parameters as arguments)."""
+    (:meth:`flatnr.system.numeric.NumericModel.parts`, parameters as arguments)."""
     parts = model.numeric.parts(controller)
     return "".join(_jitted(parts[name], name) for name in ("field", "controls", "inputs",
                                                            "dynamics", "extension", "singular"))
@@ -494,9 +494,9 @@ def python_euler(model, controller, reference, z, alpha, T, dt, steps):
     """The plain-Python reference of the compiled ``euler``: the same protocol and results.
 
     Forward Euler z_(n+1) = z_n + dt F(z_n, reference(n dt + T)) with the scalar closed
-    loop ``field`` of :meth:`flatnr.numeric.NumericModel.parts` (the compiled loop's
+    loop ``field`` of :meth:`flatnr.system.numeric.NumericModel.parts` (the compiled loop's
     expressions, parameters as arguments), the ``reference`` read as ``controller`` reads
-    it (:meth:`flatnr.numeric.NumericModel.reference_reader`). Returns ``(status, n, samples,
+    it (:meth:`flatnr.system.numeric.NumericModel.reference_reader`). Returns ``(status, n, samples,
     crossings, last)``: status 0, 2 (z_n not finite) or 3 (on the singular set) at step
     n, ``last`` then z_(n-1); ``crossings`` the steps at which the singular product
     changed sign.

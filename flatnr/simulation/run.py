@@ -1,7 +1,7 @@
 """Closed-loop simulation of a flat model under an NR controller (§V).
 
 :func:`simulate` runs one closed loop by forward Euler in the compiled core of
-:mod:`flatnr.kernels` (the paper's scheme) or by DOP853 (``method="accurate"``), and
+:mod:`flatnr.simulation.kernels` (the paper's scheme) or by DOP853 (``method="accurate"``), and
 returns a :class:`Simulation`. Its derived quantities (inputs, Ψ, the prediction,
 the reference and the tracking error) are computed when first read.
 """
@@ -29,7 +29,7 @@ MEMORY_FRACTION = 0.5
 ACCURATE_STEPS = 1_000_000
 """The most DOP853 steps :func:`simulate` lets ``method="accurate"`` take."""
 _FINITE, _NON_FINITE, _SINGULAR = 0, 2, 3
-"""The statuses of :mod:`flatnr.kernels`'s loop."""
+"""The statuses of :mod:`flatnr.simulation.kernels`'s loop."""
 
 
 def _state_text(model, z):
@@ -123,7 +123,7 @@ class Simulation:
     seed : int or None
         The seed of the measurement noise.
     plant_state : numpy.ndarray or None
-        The state of a :class:`flatnr.plants.Plant` (z then holds what it showed the
+        The state of a :class:`flatnr.conditions.plants.Plant` (z then holds what it showed the
         controller, without noise, and the controller's integrators).
     barriers : tuple of flatnr.barriers.Barrier
         The safety filter's constraints (empty without one); :attr:`barrier` holds h(t).
@@ -207,7 +207,7 @@ class Simulation:
     def reference_inputs(self):
         """The reference as the controller reads it at the samples: :attr:`reference_ahead`
         for a law of the reference ahead, r(t) … r^(q)(t) (shape (N, (q + 1) m),
-        :func:`flatnr.kernels.reference_inputs`) for "flat-ff"."""
+        :func:`flatnr.simulation.kernels.reference_inputs`) for "flat-ff"."""
         if self.model.controllers.reference_order(self.controller) is None:
             return self.reference_ahead
         return kernels.reference_inputs(self.model, self.controller, self.reference, self.t,
@@ -435,7 +435,8 @@ def _accurate(model, controller, reference, z0, alpha, T, dt, steps):
 
 
 def _real(model, controller, reference, z0, alpha, T, dt, steps, conditions):
-    """The loop of :mod:`flatnr.plants` in the compiled core, or in Python for a Plant."""
+    """The loop of :mod:`flatnr.conditions.plants` in the compiled core, or in Python for a
+    Plant."""
     r_ahead = kernels.reference_inputs(model, controller, reference, np.arange(steps + 1) * dt, T)
     seed = conditions.seed
     if seed is None:
@@ -485,7 +486,7 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
     t_final : float
         The horizon of the run [s], >= dt.
     controller : str
-        One of :data:`flatnr.controllers.CONTROLLERS`, or a law the model was given by
+        One of :data:`flatnr.system.controllers.CONTROLLERS`, or a law the model was given by
         :meth:`FlatModel.with_controller`; "flat-ff" reads the reference's derivatives
         r … r^(k+2) at t (``reference.derivatives``) instead of r(t+T).
     method : str
@@ -493,10 +494,10 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
     limits : dict, optional
         ``{name: (low, high)}`` (None for no bound) on inputs (``"a"``, ``"omega_delta"``)
         and model states (``"v"``, ``"delta"``), applied in the plant: it receives the
-        clipped input, a limited state is clipped after each step (:mod:`flatnr.plants`).
+        clipped input, a limited state is clipped after each step (:mod:`flatnr.conditions.plants`).
     windup : str
         The controller's integrators (the extended inputs in z) under limits: "none",
-        "clamp" or "reinit", defined in :mod:`flatnr.plants`.
+        "clamp" or "reinit", defined in :mod:`flatnr.conditions.plants`.
     noise : dict, optional
         ``{state: sigma}``: Gaussian noise on the model states the controller measures
         (the plant keeps the true state).
@@ -511,7 +512,7 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
         ``flatnr.bicycle.model.with_parameters(l=2.4)``; compiled), or a Plant with any
         f(t, x, u) and maps (a Python loop, slow but the same scheme).
     barriers : flatnr.barriers.Barrier or sequence of them, optional
-        The HOCBF safety filter on the flat output (:mod:`flatnr.barriers`); the start
+        The HOCBF safety filter on the flat output (:mod:`flatnr.conditions.barriers`); the start
         must satisfy every h(y(0)) >= 0.
     **initial : float
         Initial values by the name of a component of z without "_" and with suffix 0
@@ -519,7 +520,8 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
         flat output and the paper's setting (θ0 = π/2, v0 = 1, δ0 = 0, a0 = 0).
 
     Without any of the real conditions the run is the paper's loop (§V); with them,
-    :mod:`flatnr.plants`'s, in the compiled core (:func:`flatnr.kernels.real`), by
+    :mod:`flatnr.conditions.plants`'s, in the compiled core
+    (:func:`flatnr.simulation.kernels.real`), by
     forward Euler only.
 
     Returns

@@ -54,7 +54,7 @@ class Controllers:
     @property
     def names(self):
         """The controller names of this model: :data:`CONTROLLERS` (without the direct NR when
-        z does not split into (x_d, u_d), :attr:`flatnr.chain.FlatChain.split`, and without
+        z does not split into (x_d, u_d), :attr:`flatnr.system.chain.FlatChain.split`, and without
         "paper" when no printed form is registered for it), then its own laws."""
         skipped = (() if self.chain.split else DIRECT) + (
             () if self.declaration_key in PRINTED else ("paper",))

@@ -3,9 +3,9 @@
 A declaration gives the dynamics ``f(x, u)``, the flat output ``y = h(x)``, the flat
 parametrisation Φ (every state and input as a function of ``y, ẏ, …``; §II-B) and
 the parameters with their values and units. Everything else is derived from it,
-on first use, by :class:`flatnr.chain.FlatChain` (the flat chain, Ψ, the predictor),
-:class:`flatnr.controllers.Controllers` (the NR controllers) and
-:class:`flatnr.numeric.NumericModel` (numeric functions).
+on first use, by :class:`flatnr.system.chain.FlatChain` (the flat chain, Ψ, the predictor),
+:class:`flatnr.system.controllers.Controllers` (the NR controllers) and
+:class:`flatnr.system.numeric.NumericModel` (numeric functions).
 """
 
 import hashlib
@@ -95,7 +95,7 @@ class FlatModel:
         Φ: every state and input as an expression of the symbols ``y_i^(j)``
         (:func:`flatnr.symbols.flat_output_derivative`) and the parameters. When omitted,
         it is derived from the dynamics and the flat output
-        (:func:`flatnr.derivation.derive_parametrisation`); either way it is verified.
+        (:func:`flatnr.system.derivation.derive_parametrisation`); either way it is verified.
     parameters : dict, optional
         ``{symbol: (value, unit)}`` for every other symbol of the declaration; a
         value must satisfy the symbol's sympy assumptions (``positive=True`` …).
@@ -194,7 +194,7 @@ class FlatModel:
         return {symbol: sp.sympify(value) for symbol, value in parametrisation.items()}
 
     def _derived_parametrisation(self, derivation_seconds):
-        """Φ derived from the dynamics and the flat output (:mod:`flatnr.derivation`), kept
+        """Φ derived from the dynamics and the flat output (:mod:`flatnr.system.derivation`), kept
         in the cache between processes under the declaration without Φ."""
         import pickle
 
@@ -432,7 +432,7 @@ class FlatModel:
         Parameters
         ----------
         name : str
-            Its name (not one of :data:`flatnr.controllers.CONTROLLERS`).
+            Its name (not one of :data:`flatnr.system.controllers.CONTROLLERS`).
         controls : sympy Matrix, shape (m, 1)
             u̇_d in the order of ``model.chain.controls``, an expression of z, the
             reference ahead r_i = r_i(t+T) (:func:`flatnr.symbols.reference_ahead`),
@@ -478,17 +478,18 @@ class FlatModel:
 
     @cached_property
     def chain(self):
-        """The flat chain (§III): :class:`flatnr.chain.FlatChain`."""
+        """The flat chain (§III): :class:`flatnr.system.chain.FlatChain`."""
         return FlatChain(self)
 
     @cached_property
     def controllers(self):
-        """The NR controllers (§III, §IV): :class:`flatnr.controllers.Controllers`."""
+        """The NR controllers (§III, §IV): :class:`flatnr.system.controllers.Controllers`."""
         return Controllers(self)
 
     @cached_property
     def numeric(self):
-        """Numeric functions at the parameter values: :class:`flatnr.numeric.NumericModel`."""
+        """Numeric functions at the parameter values:
+        :class:`flatnr.system.numeric.NumericModel`."""
         return NumericModel(self)
 
     def flatsys(self):

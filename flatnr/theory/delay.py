@@ -2,7 +2,7 @@
 
 The chain of order k (:func:`flatnr.trivial_system`, one flat output: the m
 outputs are m identical decoupled copies, so m does not change the margin) under the NR
-law u̇ = K_x x + K_u u (:class:`flatnr.linear.LinearNR`, u = ν = y^(k+1)) has, with a
+law u̇ = K_x x + K_u u (:class:`flatnr.theory.linear.LinearNR`, u = ν = y^(k+1)) has, with a
 delay τ in one channel, the characteristic quasi-polynomial
 
     P(s) + Q(s) e^{-sτ},

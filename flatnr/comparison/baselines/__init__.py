@@ -20,7 +20,7 @@ BASELINES = {
     "mpc-rti": "mpc_rti",
     "nmpc": "nmpc",
 }
-"""Controller name → module of :mod:`flatnr.baselines` holding its class."""
+"""Controller name → module of :mod:`flatnr.comparison.baselines` holding its class."""
 
 
 def get(name):

@@ -119,7 +119,7 @@ class Baseline:
     """
 
     name = None
-    """The controller's name in :data:`flatnr.baselines.BASELINES`."""
+    """The controller's name in :data:`flatnr.comparison.baselines.BASELINES`."""
     DEFAULTS = {}
     """Each keyword gain of the class and its default (a subclass's add to its base's); the
     class's signature shows them, :meth:`setup` reads them from ``self.gains``."""

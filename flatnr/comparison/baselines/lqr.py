@@ -3,7 +3,7 @@ Riccati recursion, computed once per grid time.
 
 Along the control instants t_k = k·dt the model ẋ = f(x, u) (``flatnr.bicycle.model``'s
 dynamics, its sympy Jacobians lambdified once) is linearised at the reference state and
-input (x_r(t_k), u_r(t_k)) from flatness (:class:`flatnr.baselines.loops.FlatReference`)
+input (x_r(t_k), u_r(t_k)) from flatness (:class:`flatnr.comparison.baselines.loops.FlatReference`)
 and discretised exactly for the zero-order hold of the control period
 (``scipy.linalg.expm`` of the augmented matrix), giving e_{k+1} ≈ A_k e_k + B_k Δu_k.
 The gains of the time-varying problem min Σ e_kᵀ Q e_k + Δu_kᵀ R Δu_k come from the

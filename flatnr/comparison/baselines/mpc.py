@@ -12,7 +12,7 @@ own defect under that hold is kept as an affine term,
 
 for e = x - x_r (the heading error wrapped to [-π, π)) and Δu = u - u_r (c_j vanishes when
 u_r is constant, as on a line or a circle). This is the first-order expansion, about the
-reference, of the RK4 multiple-shooting model of :class:`flatnr.baselines.nmpc.NMPC`
+reference, of the RK4 multiple-shooting model of :class:`flatnr.comparison.baselines.nmpc.NMPC`
 (up to RK4's O(dt⁵)). The quadratic program
 
     min Σ_{j=1}^{N-1} e_jᵀ Q e_j + e_Nᵀ Q_N e_N + Σ_{j=0}^{N-1} Δu_jᵀ R Δu_j

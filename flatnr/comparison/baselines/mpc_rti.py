@@ -1,7 +1,7 @@
 """Linear time-varying MPC linearised about its own previous prediction (real-time-iteration
 style), solved by OSQP: the baseline "mpc-rti".
 
-:class:`flatnr.baselines.mpc.MPC` linearises the bicycle about the reference, which is
+:class:`flatnr.comparison.baselines.mpc.MPC` linearises the bicycle about the reference, which is
 accurate only near it: from the paper's starts, tens of metres away, its prediction is
 wrong and it ends far off. An expert's LTV-MPC linearises about the trajectory it expects
 to follow instead: the previous step's predicted states and inputs shifted by one step
@@ -14,7 +14,7 @@ that guess (x̄_j, ū_j),
 
 with [A_j B_j; 0 I] = exp(dt [∂f/∂x ∂f/∂u; 0 0]) at (x̄_j, ū_j): the one QP per step of a
 real-time iteration of the RK4 multiple-shooting problem of
-:class:`flatnr.baselines.nmpc.NMPC` (Diehl et al. 2005), with MPC's cost, variables,
+:class:`flatnr.comparison.baselines.nmpc.NMPC` (Diehl et al. 2005), with MPC's cost, variables,
 limits, solver settings and warm start. The linearisation moves with the guess, so it is
 computed every step (the constraint matrix changes every step).
 """
@@ -30,7 +30,7 @@ class RealTimeIterationMPC(MPC):
     Parameters
     ----------
     model, reference, dt, limits, N, Q, R, Q_terminal, tolerance, max_iterations
-        As :class:`flatnr.baselines.mpc.MPC` (the same defaults).
+        As :class:`flatnr.comparison.baselines.mpc.MPC` (the same defaults).
 
     Attributes
     ----------
@@ -73,7 +73,7 @@ class RealTimeIterationMPC(MPC):
 
     def step(self, state, t):
         """The inputs (a [m/s²], ω_δ [rad/s]) at ``t`` from the plant's ``state``, as
-        :meth:`flatnr.baselines.mpc.MPC.step`; the prediction is kept as the next guess.
+        :meth:`flatnr.comparison.baselines.mpc.MPC.step`; the prediction is kept as the next guess.
 
         Returns
         -------

@@ -10,7 +10,7 @@ The baseline "nmpc" of the comparison and its accuracy anchor: at every control 
 
 with t_j = t + j·dt and the reference state and input x_r, u_r from Φ
 (:class:`flatnr.comparison.baselines.predictive.ReferenceTrajectory`): the same cost,
-horizon and limits as :class:`flatnr.baselines.mpc.MPC`, whose QP is this problem's
+horizon and limits as :class:`flatnr.comparison.baselines.mpc.MPC`, whose QP is this problem's
 linearisation about the reference. The model's sympy dynamics are turned into a CasADi
 expression once; the NLP (states and inputs of the whole horizon as variables, the
 shooting gaps as equality constraints) is built once with ``casadi.nlpsol`` and IPOPT
@@ -73,7 +73,7 @@ class NMPC(Predictive):
     ----------
     model, reference, dt, limits, N, Q, R, Q_terminal
         As :class:`~flatnr.comparison.baselines.predictive.Predictive` (defaults those of
-        :mod:`flatnr.baselines.mpc`); dt is the shooting interval.
+        :mod:`flatnr.comparison.baselines.mpc`); dt is the shooting interval.
     tolerance : float
         IPOPT's ``tol`` (default 1e-8).
     max_iterations : int

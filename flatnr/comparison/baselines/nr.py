@@ -32,7 +32,8 @@ _LAWS = {}
 def scalar_law(model, controller):
     """u̇_d of ``model.controllers[controller]`` as a scalar function
     ``law(*z, *r_ahead, alpha, T) -> (δ̇, ȧ)`` (math module, parameters substituted;
-    ``r_ahead`` as the law reads the reference, :meth:`flatnr.numeric.NumericModel.arguments`),
+    ``r_ahead`` as the law reads the reference,
+    :meth:`flatnr.system.numeric.NumericModel.arguments`),
     lambdified once per model (``model.numeric_key``) and controller."""
     key = (model.numeric_key, controller)
     if key not in _LAWS:

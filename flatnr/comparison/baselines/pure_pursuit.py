@@ -5,7 +5,7 @@ point nearest the rear axle (within a window around the reference's current time
 at least the look-ahead distance L_d = ``lookahead_minimum`` + ``lookahead_gain`` · v from
 the rear axle; the steering angle that puts the rear axle on the circle through it is
 δ_cmd = atan(2 l sin α_g / L_d), α_g the goal's bearing from the heading. The servo of
-:mod:`flatnr.baselines.loops` turns δ_cmd into ω_δ, the speed PI gives a; the path is
+:mod:`flatnr.comparison.baselines.loops` turns δ_cmd into ω_δ, the speed PI gives a; the path is
 sampled once on a grid (:class:`~flatnr.comparison.baselines.loops.LateralLaw`). No
 maintained library has a pure pursuit for a time-parametrised reference: written by hand.
 """

@@ -12,7 +12,7 @@ r_f = r + l (cos θ_r, sin θ_r) (θ_r, δ_r from flatness): at the nearest poin
 e the signed cross-track error of the front axle (> 0 when the path is to the left). On the
 reference it gives δ_r exactly. PythonRobotics' Stanley instead makes the front axle follow
 the course itself (its heading the course's): that law, in that example's scenario, is
-:mod:`flatnr.comparison.baselines.stanley_pr`. The servo of :mod:`flatnr.baselines.loops`
+:mod:`flatnr.comparison.baselines.stanley_pr`. The servo of :mod:`flatnr.comparison.baselines.loops`
 turns δ_cmd into ω_δ, the speed PI gives a; the front-axle path is sampled once on a grid
 (:class:`~flatnr.comparison.baselines.loops.LateralLaw`).
 """
