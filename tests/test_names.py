@@ -104,3 +104,17 @@ def test_every_module_of_the_api_page_is_an_attribute_of_the_package():
         assert module.__name__.startswith("flatnr.")
     assert flatnr.baselines.get("stanley").name == "stanley"
     assert flatnr.comparison.run is flatnr.comparison.study.run
+
+
+def test_a_misspelt_keyword_is_named_with_the_keyword_it_resembles():
+    with pytest.raises(flatnr.ParameterError, match=r"did you mean the keyword limits=") as caught:
+        flatnr.simulate("bicycle", "spiral", **SPIRAL, limts={"a": (-1.0, 1.0)})
+    assert caught.value.parameter == "limts"
+
+
+def test_the_delay_analysis_refuses_a_chain_order_it_would_not_finish():
+    for function in (flatnr.delay.quasi_polynomial, flatnr.delay.crossing_frequencies,
+                     flatnr.delay.crossing_delays, flatnr.delay.delay_margin):
+        with pytest.raises(flatnr.ParameterError, match="give k <= 20") as caught:
+            function(10**6, 5.0, 0.5)
+        assert caught.value.parameter == "k"

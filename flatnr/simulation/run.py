@@ -6,6 +6,8 @@ returns a :class:`Simulation`. Its derived quantities (inputs, Ψ, the predictio
 the reference and the tracking error) are computed when first read.
 """
 
+import difflib
+import inspect
 import math
 import os
 from dataclasses import dataclass, field
@@ -265,8 +267,11 @@ def _initial_state(model, reference, initial):
     allowed = [initial_keyword(c) for c in chain.z]
     unknown = sorted(set(initial) - set(allowed))
     if unknown:
+        keywords = [name for name in inspect.signature(simulate).parameters if name != "initial"]
+        close = difflib.get_close_matches(str(unknown[0]), keywords, n=1)
+        hint = f" (or did you mean the keyword {close[0]}=?)" if close else ""
         raise ParameterError(unknown[0], f"not an initial state of the {model.name}; "
-                                         f"use {', '.join(allowed)}")
+                                         f"use {', '.join(allowed)}{hint}")
     setting = catalogue.setting(model)
     defaults = {} if setting is None else setting.initial
     flat = list(model.flat_output)

@@ -41,12 +41,20 @@ CHANNELS = ("input", "rate")
 HIGHEST_STABLE_ORDER = 3
 """Chains of a higher order k are Hurwitz for no α (:func:`flatnr.alpha_threshold` is inf),
 so they have no delay margin; refused before any Routh table is built."""
+HIGHEST_ORDER = 20
+"""The quasi-polynomial and its crossings are computed up to this chain order (degree
+k + 2): far beyond any stable chain, and before (k+1)! and the root finding grow without
+bound."""
 ROOT_TOLERANCE = 1e-9
 """Relative imaginary part below which a root ω² of ‖P(iω)‖² = ‖Q(iω)‖² counts as real."""
 
 
 def _arguments(k, alpha, T, channel):
     k = require_count("k", k, "the chain order", minimum=0)
+    if k > HIGHEST_ORDER:
+        raise ParameterError("k", f"the chain order k = {k} is beyond {HIGHEST_ORDER}; chains "
+                                  f"of order k > {HIGHEST_STABLE_ORDER} are stable for no alpha "
+                                  f"(§III-A): give k <= {HIGHEST_ORDER}")
     alpha = require_number("alpha", alpha, "the speedup must be positive")
     T = require_number("T", T, "the prediction horizon [s] must be positive")
     if channel not in CHANNELS:
