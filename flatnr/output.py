@@ -5,7 +5,7 @@ them.
 figure, the paper's figures, the benchmark table, the comparison's recording): each file
 goes to a temporary file beside it, and only when every one is written are they renamed
 into place; a failure anywhere removes the temporary files and the files already renamed.
-:func:`check_file` and :func:`check_directory` refuse, with a :class:`ParameterError`
+:func:`check_file` and :func:`check_directory` refuse, with a :class:`flatnr.ParameterError`
 naming the parameter, a path that could not be written, before minutes of work.
 """
 

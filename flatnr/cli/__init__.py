@@ -1,5 +1,5 @@
 """The command line, ``python -m flatnr simulate|figures|bench|cache|compare``
-(:func:`main`).
+(``main``).
 
 One module per command, each with ``HELP``, ``DESCRIPTION``, ``add_arguments(parser)`` and
 ``main(arguments)``: :mod:`~flatnr.cli.simulate` runs one closed loop of §V and summarises

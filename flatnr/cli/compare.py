@@ -72,7 +72,7 @@ def add_arguments(parser):
 
 
 def expected_seconds(chosen, controllers):
-    """The expected seconds of each run of :func:`flatnr.comparison.compare` on the tasks
+    """The expected seconds of each run of :func:`flatnr.comparison.study.compare` on the tasks
     ``chosen`` (None: all) and ``controllers``, in its order: the control steps of the
     task times :data:`STEP_US` of the controller (an unknown one: the slowest) plus
     :data:`LOOP_US`."""

@@ -64,7 +64,7 @@ def _import_module(text, source):
 def load_model(text):
     """The model of the command line's MODEL: a paper model by name, or the
     :class:`flatnr.FlatModel` named NAME in ``FILE.py:NAME`` (a path; the file is
-    imported as a module of its own, see :func:`_import_file`) or in
+    imported as a module of its own, see ``_import_file``) or in
     ``package.module:NAME`` (imported from sys.path).
 
     Raises

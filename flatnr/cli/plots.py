@@ -171,7 +171,7 @@ def _flat_output_panel(ax, result, drawn, title):
 
 def plot_run(result, stream, format):
     """Draw ``result`` into ``stream`` in ``format``: beside each other, the flat output
-    against the reference (:func:`_flat_output_panel`) and the tracking error over time
+    against the reference (``_flat_output_panel``) and the tracking error over time
     (log scale where it is positive)."""
     plt = pyplot()
     from .. import plotting

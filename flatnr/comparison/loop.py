@@ -313,7 +313,7 @@ def solver_counts(result):
         ``solves`` (0 for a controller without a solver), the counts ``iteration_limit``,
         ``inaccurate``, ``infeasible`` and ``solver_errors`` (any other failure),
         ``failed_solves`` (the fraction of solves not "solved", None without solves) and
-        ``solver_failed`` (that fraction above :data:`FAILED_SOLVES`).
+        ``solver_failed`` (that fraction above :data:`flatnr.comparison.loop.FAILED_SOLVES`).
     """
     outcomes = result.outcomes or {}
     solves = sum(outcomes.values())

@@ -1,4 +1,4 @@
-"""The recorded comparison the book reads: the rows of :func:`flatnr.comparison.compare`,
+"""The recorded comparison the book reads: the rows of :func:`flatnr.comparison.study.compare`,
 the machine and the date, the default gains, and the positions of the expensive runs
 (:func:`write`, :func:`recorded`, :func:`recorded_positions`).
 """
@@ -36,7 +36,8 @@ def document(rows):
     date and the load average when written), the load averages at the start and end of the
     comparison (``load_average_start``, ``load_average_end``: the rows' own, None when
     ``rows`` does not carry them), the loop's settings, the default gains
-    (:func:`chosen_gains`) and the ``rows`` of :func:`compare` (non-finite numbers as
+    (:func:`flatnr.comparison.tuning.chosen_gains`) and the ``rows`` of
+    :func:`flatnr.comparison.study.compare` (non-finite numbers as
     null)."""
     from ..paper.benchmark import machine
 
@@ -63,7 +64,7 @@ def trajectory_key(task, controller, limited):
 def write(rows, runs, output):
     """Write a recording: :func:`document` of ``rows`` as JSON to ``output``, and the
     positions (p_x, p_y) [m] every ``STORED_EVERY`` control instants of ``runs``
-    (key → :class:`Run`) as compressed arrays of shape (2, count) next to it
+    (key → :class:`flatnr.comparison.loop.Run`) as compressed arrays of shape (2, count) next to it
     (:func:`trajectories_path`), all or none (:func:`flatnr.output.write_files`); a
     warning when the load average at the comparison's start, at its end or now exceeds
     the number of cores.

@@ -23,7 +23,7 @@ Scored tasks (``TASKS``, by name):
 
 Every task is run without limits and with :data:`LIMITS` (the Stanley course with its
 own steering limit of 30°, which :data:`LIMITS` has too). ``TUNING`` are the two
-unscored tasks the gains are chosen on (:func:`flatnr.comparison.tune`): a circle and a
+unscored tasks the gains are chosen on (:func:`flatnr.comparison.tuning.tune`): a circle and a
 lane change at 15 m/s.
 """
 

@@ -49,7 +49,8 @@ controllers' horizon: the problem grows with N)."""
 TOLERANCE = 1e-3
 """Two scores closer than this [m] are as good as each other: a millimetre of RMS position
 error is far below what a vehicle's localisation resolves (centimetres for RTK-GNSS). For
-a controller of :data:`CHEAPER`, :func:`choose` takes the cheapest combination within it
+a controller of :data:`CHEAPER`, :func:`flatnr.comparison.tuning.choose` takes the cheapest
+combination within it
 of the best."""
 
 
@@ -59,7 +60,7 @@ def sweep(name, grid=None, *, tasks=None):
     Parameters
     ----------
     name : str
-        A key of :data:`GRIDS`.
+        A key of :data:`flatnr.comparison.tuning.GRIDS`.
     grid : dict, optional
         Gain name → values (default ``GRIDS[name]``).
     tasks : sequence of Task, optional
@@ -100,12 +101,13 @@ def choose(name, table):
 
 
 def tune(name, grid=None, *, tasks=None):
-    """The sweep of ``name``'s gains (:func:`sweep`) and the rule's pick (:func:`choose`).
+    """The sweep of ``name``'s gains (:func:`flatnr.comparison.tuning.sweep`) and the rule's pick
+    (:func:`flatnr.comparison.tuning.choose`).
 
     Returns
     -------
     best : dict
-        The gains :func:`choose` picks.
+        The gains :func:`flatnr.comparison.tuning.choose` picks.
     table : list of (dict, float)
         Every combination and its score [m].
     """
@@ -123,9 +125,11 @@ def _plain(value):
 
 
 def record_tuning(path=TUNING, names=None, *, progress=None):
-    """Run every sweep of :data:`GRIDS` (or those of ``names``) and write them as JSON to
+    """Run every sweep of :data:`flatnr.comparison.tuning.GRIDS` (or those of ``names``) and write
+    them as JSON to
     ``path``: ``tolerance``, the tuning ``tasks`` and, per controller, its ``grid`` and
-    ``table`` (:func:`sweep`'s rows, non-finite scores as null). ``progress(name)`` is
+    ``table`` (:func:`flatnr.comparison.tuning.sweep`'s rows, non-finite scores as null).
+    ``progress(name)`` is
     called before each sweep. Returns ``path``."""
     path = Path(path)
     names = list(GRIDS) if names is None else list(names)
@@ -187,7 +191,8 @@ documented in their modules)."""
 
 def chosen_gains():
     """The gains every controller runs with by default: its class's ``DEFAULTS`` (tuned by
-    :func:`tune` where :data:`GRIDS` has a sweep), the lateral laws' servo and the
+    :func:`tune` where :data:`flatnr.comparison.tuning.GRIDS` has a sweep), the lateral laws' servo
+    and the
     predictive controllers' terminal weight.
 
     Returns

@@ -70,7 +70,7 @@ def to_nlsys(model, reference, alpha, T, *, controller="flat", name=None):
         The prediction horizon T > 0 [s].
     controller : str
         One of :data:`flatnr.system.controllers.CONTROLLERS`, or a law the model was given by
-        :meth:`FlatModel.with_controller`.
+        :meth:`flatnr.FlatModel.with_controller`.
     name : str, optional
         The system's name (default: the model's).
 
@@ -226,9 +226,9 @@ def reference_from_trajectory(trajectory, *, name=None, start=None):
     Reference
         With m components. For python-control's polynomial bases (``PolyFamily``,
         ``BezierFamily``) it comes from sympy expressions in :data:`flatnr.t`
-        (:meth:`Reference.from_expressions`: exact derivatives, compiled by the Euler
+        (:meth:`flatnr.Reference.from_expressions`: exact derivatives, compiled by the Euler
         core); for a ``BSplineFamily`` from scipy B-splines, for any other basis from
-        its ``eval_deriv`` (:meth:`Reference.from_callable`). Time is the plan's: r(t)
+        its ``eval_deriv`` (:meth:`flatnr.Reference.from_callable`). Time is the plan's: r(t)
         at the plan's times (``initial_time`` of ``point_to_point`` is its t = 0 only
         when it is 0); outside them the basis is extrapolated, so a run of
         :func:`flatnr.simulate` should end by the plan's final time minus T, the

@@ -14,7 +14,6 @@ defaults of the models are ours: v0 = 1 m/s, δ0 = 0, a0 = 0 (:data:`OUR_CHOICES
 
 import functools
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,7 +42,7 @@ TITLES = {"sine": "sine wave", "spiral": "spiral"}
 class Scenario:
     """One simulation of §V: ``model`` tracking ``reference`` with the paper's settings.
 
-    α and T are the model's paper values (:data:`flatnr.paper.SETTINGS`); the start is
+    α and T are the model's paper values (:data:`flatnr.paper.scenarios.SETTINGS`); the start is
     the reference's paper start and θ0 = π/2; dt = 1 ms forward Euler, 100 s.
     """
 
@@ -133,7 +132,7 @@ class PaperFigure:
     name: str
     caption: str
     scenarios: tuple
-    draw: Callable = field(repr=False)
+    draw: object = field(repr=False)
 
     @property
     def label(self):

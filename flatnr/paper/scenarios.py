@@ -36,8 +36,9 @@ for _name, _model in MODELS.items():
 
 
 def setting(model):
-    """The paper's :class:`Setting` of ``model`` (a name or a FlatModel), or None when the
-    paper has none for it (any parameter values: the declaration decides)."""
+    """The paper's :class:`~flatnr.system.catalogue.Setting` of ``model`` (a name or a
+    FlatModel), or None when the paper has none for it (any parameter values: the declaration
+    decides)."""
     return catalogue.setting(model)
 
 

@@ -1,6 +1,6 @@
-"""Running the closed loop: :func:`simulate` and its compiled core.
+"""Running the closed loop: :func:`flatnr.simulate` and its compiled core.
 
-:mod:`~flatnr.simulation.run` (:func:`simulate`, :class:`Simulation`),
+:mod:`~flatnr.simulation.run` (:func:`flatnr.simulate`, :class:`flatnr.Simulation`),
 :mod:`~flatnr.simulation.kernels` (the generated numba core), :mod:`~flatnr.simulation.batch`
 (many starts at once) and :mod:`~flatnr.simulation.montecarlo` (seeded studies on any
 executor).

@@ -483,7 +483,7 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
     reference : Reference or str
         r(t) for the flat output, or "sine" / "spiral" (§V).
     alpha : float
-        The speedup α > 0 (the paper's: :data:`flatnr.paper.SETTINGS`).
+        The speedup α > 0 (the paper's: :data:`flatnr.paper.scenarios.SETTINGS`).
     T : float
         The prediction horizon [s], > dt.
     dt : float
@@ -492,7 +492,7 @@ def simulate(model, reference, alpha, T, *, dt=1e-3, t_final=100.0, controller="
         The horizon of the run [s], >= dt.
     controller : str
         One of :data:`flatnr.system.controllers.CONTROLLERS`, or a law the model was given by
-        :meth:`FlatModel.with_controller`; "flat-ff" reads the reference's derivatives
+        :meth:`flatnr.FlatModel.with_controller`; "flat-ff" reads the reference's derivatives
         r … r^(k+2) at t (``reference.derivatives``) instead of r(t+T).
     method : str
         "euler" (the paper's forward Euler, compiled) or "accurate" (DOP853, rtol 1e-11).

@@ -2,7 +2,7 @@
 
 Each step takes a :class:`~flatnr.system.derivation_state.State` and returns None when it
 does not apply, else the list of branches it leads to (one state, or one per sign). They
-are tried in the order of :data:`STEPS`:
+are tried in the order of ``STEPS``:
 
 1. an equation linear in an unknown whose coefficient sympy knows to be nonzero
    (a number, a parameter, a positive symbol): solved for it;

@@ -392,7 +392,7 @@ class FlatModel:
 
     @property
     def error_unit(self):
-        """The unit of the tracking error ‖r - y‖: the one of :attr:`output_units` when
+        """The unit of the tracking error ‖r - y‖: the one of ``output_units`` when
         every component of the flat output declares it, else None (unitless or mixed)."""
         units = set(self.output_units or ())
         return units.pop() if len(units) == 1 else None

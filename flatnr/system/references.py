@@ -78,7 +78,7 @@ class Reference:
 
     @classmethod
     def from_expressions(cls, expressions, *, name="reference", start=None):
-        """From sympy expressions in the symbol :data:`t`; sympy derives the derivatives.
+        """From sympy expressions in the symbol :data:`flatnr.t`; sympy derives the derivatives.
 
         Each order is lambdified once, the first time it is asked for.
         """

@@ -122,7 +122,7 @@ class Baseline:
     """The controller's name in :data:`flatnr.comparison.baselines.BASELINES`."""
     DEFAULTS = {}
     """Each keyword gain of the class and its default (a subclass's add to its base's); the
-    class's signature shows them, :meth:`setup` reads them from ``self.gains``."""
+    class's signature shows them, ``setup()`` reads them from ``self.gains``."""
 
     def __init_subclass__(cls, **options):
         super().__init_subclass__(**options)

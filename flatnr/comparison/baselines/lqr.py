@@ -34,7 +34,7 @@ LOOKAHEAD = 5.0
 """How far beyond the last gain needed the Riccati recursion starts [s]."""
 
 POSITION_WEIGHT = 10000.0
-"""Q entries of p_x and p_y [1/m²], chosen by :func:`flatnr.comparison.tune` (the sweep's
+"""Q entries of p_x and p_y [1/m²], chosen by :func:`flatnr.comparison.tuning.tune` (the sweep's
 largest, with :data:`STEERING_RATE_WEIGHT`: along q_p / r_ω = 10 the score levels off, it
 differs by 0.3 % from q_p = 1000, r_ω = 100)."""
 HEADING_WEIGHT = 1.0
@@ -46,7 +46,7 @@ STEERING_WEIGHT = 0.1
 ACCELERATION_WEIGHT = 1.0
 """R entry of a [s⁴/m²]."""
 STEERING_RATE_WEIGHT = 1000.0
-"""R entry of ω_δ [s²/rad²], chosen by :func:`flatnr.comparison.tune`."""
+"""R entry of ω_δ [s²/rad²], chosen by :func:`flatnr.comparison.tuning.tune`."""
 
 
 class LQR(Baseline):

@@ -46,12 +46,12 @@ from .predictive import (
 
 HORIZON = 60
 """Default horizon [steps]: 1.2 s at dt = 0.02 s, chosen with :data:`STATE_WEIGHTS` by
-:func:`flatnr.comparison.tune` on the tuning tasks (``flatnr.comparison.GRIDS["mpc"]``):
+:func:`flatnr.comparison.tuning.tune` on the tuning tasks (``flatnr.comparison.GRIDS["mpc"]``):
 the shortest horizon whose score is within 1 % of the sweep's best (N = 80 scores 0.2 %
 better, N = 40 8 % worse)."""
 STATE_WEIGHTS = (1000.0, 1000.0, 1.0, 1.0, 0.1)
 """Default Q for (p_x, p_y, θ, v, δ) [1/m², 1/m², 1/rad², s²/m², 1/rad²]; the position
-entries chosen by :func:`flatnr.comparison.tune` (the sweep's middle value)."""
+entries chosen by :func:`flatnr.comparison.tuning.tune` (the sweep's middle value)."""
 INPUT_WEIGHTS = (1.0, 1.0)
 """Default R for (a, ω_δ) [s⁴/m², s²/rad²]."""
 POLISHING = True

@@ -22,9 +22,10 @@ from ...errors import ParameterError, require_number
 from .base import Baseline
 
 ALPHA = 30.0
-"""α [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning tasks (the paper's is 30)."""
+"""α [1/s], chosen by :func:`flatnr.comparison.tuning.tune` on the tuning tasks (the paper's
+is 30)."""
 HORIZON = 0.4
-"""T [s], chosen by :func:`flatnr.comparison.tune` (the paper's is 0.8)."""
+"""T [s], chosen by :func:`flatnr.comparison.tuning.tune` (the paper's is 0.8)."""
 
 _LAWS = {}
 

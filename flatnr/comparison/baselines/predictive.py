@@ -235,7 +235,7 @@ class Predictive(Baseline):
         return None if limits is None else dict(limits)
 
     def reset(self, state, t=0.0):
-        """Check ``state`` and ``t`` and empty :attr:`outcomes` before a run (the subclasses
+        """Check ``state`` and ``t`` and empty ``outcomes`` before a run (the subclasses
         forget their previous solution)."""
         check_state(state, self.n)
         require_number("t", t, "give the time in seconds", positive=False)

@@ -17,15 +17,15 @@ import numpy as np
 from .loops import LateralLaw
 
 LOOKAHEAD_MINIMUM = 1.0
-"""L_0 [m], chosen by :func:`flatnr.comparison.tune` on the tuning tasks."""
+"""L_0 [m], chosen by :func:`flatnr.comparison.tuning.tune` on the tuning tasks."""
 LOOKAHEAD_GAIN = 0.3
-"""k_v [s] (L_d = L_0 + k_v v), chosen by :func:`flatnr.comparison.tune`."""
+"""k_v [s] (L_d = L_0 + k_v v), chosen by :func:`flatnr.comparison.tuning.tune`."""
 SPEED_PROPORTIONAL = 4.0
-"""k_p of its speed PI [1/s], chosen by :func:`flatnr.comparison.tune`."""
+"""k_p of its speed PI [1/s], chosen by :func:`flatnr.comparison.tuning.tune`."""
 SPEED_INTEGRAL = 1.0
-"""k_i of its speed PI [1/s²], chosen by :func:`flatnr.comparison.tune`."""
+"""k_i of its speed PI [1/s²], chosen by :func:`flatnr.comparison.tuning.tune`."""
 ALONG_GAIN = 1.0
-"""k_s of its along-track correction [1/s], chosen by :func:`flatnr.comparison.tune`."""
+"""k_s of its along-track correction [1/s], chosen by :func:`flatnr.comparison.tuning.tune`."""
 
 
 class PurePursuit(LateralLaw):

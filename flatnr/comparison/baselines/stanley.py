@@ -24,16 +24,16 @@ import numpy as np
 from .loops import LateralLaw, wrap
 
 CROSS_TRACK_GAIN = 4.0
-"""k [1/s], chosen by :func:`flatnr.comparison.tune` on the tuning tasks."""
+"""k [1/s], chosen by :func:`flatnr.comparison.tuning.tune` on the tuning tasks."""
 SOFTENING_SPEED = 0.1
-"""v_soft [m/s], keeps the law finite at low speed; chosen by :func:`flatnr.comparison.tune`
+"""v_soft [m/s], keeps the law finite at low speed; chosen by :func:`flatnr.comparison.tuning.tune`
 (the sweep's lowest value: its score changes by less than 10 % over 0.1-0.5 m/s)."""
 SPEED_PROPORTIONAL = 2.0
-"""k_p of its speed PI [1/s], chosen by :func:`flatnr.comparison.tune`."""
+"""k_p of its speed PI [1/s], chosen by :func:`flatnr.comparison.tuning.tune`."""
 SPEED_INTEGRAL = 1.0
-"""k_i of its speed PI [1/s²], chosen by :func:`flatnr.comparison.tune`."""
+"""k_i of its speed PI [1/s²], chosen by :func:`flatnr.comparison.tuning.tune`."""
 ALONG_GAIN = 1.0
-"""k_s of its along-track correction [1/s], chosen by :func:`flatnr.comparison.tune`."""
+"""k_s of its along-track correction [1/s], chosen by :func:`flatnr.comparison.tuning.tune`."""
 
 
 class Stanley(LateralLaw):
