@@ -275,7 +275,7 @@ def plot_velocity_heading(simulation, *, transient=TRANSIENT, title=None):
 
 
 def plot_tracking_error(ax, simulation, label=None, **kwargs):
-    """The tracking error |r(t) - p(t)| on log-log axes (t > 0), styled by method."""
+    """The tracking error ‖r(t) - p(t)‖ on log-log axes (t > 0), styled by method."""
     style = dict(METHOD_STYLE.get(simulation.method, {"color": SYSTEM}))
     if label is not None:
         style["label"] = label
