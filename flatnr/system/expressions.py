@@ -28,7 +28,7 @@ _FLOATS = {name: getattr(math, name, None) for name in FUNCTIONS} | {
 """The float counterparts of FUNCTIONS and CONSTANTS, for the size check of constants."""
 MAX_POWER = 1000
 """The largest magnitude of a constant exponent (sympy would otherwise expand an exact
-power such as (2*t)**(10**9) digit by digit)."""
+power such as ``(2*t)**(10**9)`` digit by digit)."""
 MAX_CONSTANT = 1e300
 """The largest magnitude of a constant part of an expression."""
 MAX_LENGTH = 10_000
